@@ -1,0 +1,56 @@
+# Slocum glider as modelled by Zhou (2012), M.Eng. thesis, Memorial University: "The approach of
+# improving the roll control of a Slocum autonomous underwater glider". Tables 2.2 (masses) and 2.3
+# (hydrodynamic coefficients) as read in shared/reference/seed003_zhou.md §1.3-1.5.
+# Body frame FRD with the origin at the centre of buoyancy; positions in metres.
+name: slocum_zhou
+description: Slocum shallow glider, Zhou 2012 model with a 1.6 kg ARTM roll mass
+reference_density_kgm3: 1000.0     # the thesis effectively used 1 g/cc (233 cc <-> 0.233 kg), ref. §1.5
+max_depth_m: 200.0                 # [estimate] the +-250 cc electric nose piston is the 200 m shallow pump
+hull:
+  length_m: 1.5                    # [estimate] Slocum hull length without antenna fin and rudder
+  diameter_m: 0.213                # [estimate] Slocum hull diameter
+masses:
+  hull: {mass_kg: 34.0, position_m: [0, 0, 0],          # Table 2.2, stationary hull mass at the CB
+         inertia_kgm2: [0.2, 2.0, 2.0]}                   # J_s not in the surviving text; ref. §7 guess
+  fixed:
+    - {name: aft_battery, mass_kg: 7.6, position_m: [-0.344, 0.0, 0.065]}   # Table 2.2 (only bottom-heaviness term)
+  battery: {mass_kg: 9.4, neutral_position_m: [0.2781, 0, 0]}  # Table 2.2; balance point 9.4 x_p = 7.6*0.344 (ref. §1.3)
+  roll_mass: {mass_kg: 1.6, neutral_position_m: [0, 0, 0]}     # ARTM trim mass; 1.6 kg reproduces the 3-D radii (ref. §7)
+added_mass:                        # Table 2.3
+  surge_kg: 5.0
+  sway_kg: 60.0
+  heave_kg: 70.0
+  roll_kgm2: 4.0
+  pitch_kgm2: 12.0
+  yaw_kgm2: 11.0
+hydrodynamics:                     # Table 2.3 (Zhou's recalibrated Bhatta set), forces ~ K * V^2
+  K_D0: 3.4        # kg/m
+  K_D: 45.0        # kg/m/rad^2
+  K_beta: 20.0     # kg/m/rad, side force along +w2 (sign checked against the 3-D radii, ref. §7)
+  K_L0: 0.0        # kg/m
+  K_L: 260.0       # kg/m/rad
+  K_MR: -60.0      # kg/rad
+  K_q1: -20.0      # kg s/rad (printed kg m s/rad)
+  K_M0: 0.0        # kg
+  K_M: -50.0       # kg/rad
+  K_q2: -60.0      # kg s/rad
+  K_MY: 100.0      # kg/rad
+  K_q3: -20.0      # kg s/rad
+  K_pp: 0.5        # [estimate] quadratic roll damping N m s^2, only matters near zero speed
+  K_qq: 2.0        # [estimate] quadratic pitch damping (Nakamura 2013 §VI: viscous damping governs at U=0)
+  K_rr: 2.0        # [estimate] quadratic yaw damping
+pump_position_m: [0.71, 0.0, 0.0]  # Table 2.2 ballast tank at b1 = 71 cm (nose piston)
+wingtips:                          # Zhou 2012 DWM: NACA0012 deflectable tips (Ch. 3 geometry lost in OCR)
+  area_m2: 0.015                   # [estimate] 0.1 m chord (flume wing chord ~8 cm, ref. §2) x 0.15 m tip span
+  arm_m: 0.42                      # [estimate] tip centre at ~0.42 m from the centreline of a 1 m span
+  lift_slope_2d_per_rad: 5.7       # NACA0012 ~0.1/deg (JavaFoil Re = 60 K polars, thesis Fig. 3.9)
+  aspect_ratio: 6.0                # [estimate] effective aspect ratio of the outer wing
+  stall_deg: 12.0                  # [estimate] low-Re NACA0012 stall
+antenna_position_m: [-0.85, 0.0, -0.45]   # [estimate] GPS/Iridium antenna tip in the tail fin
+seabed_contact:
+  rest_clearance_m: 0.1065         # hull radius: the CB sits one radius above the bottom
+  static_friction: 0.5             # [estimate] hull on sand
+  kinetic_friction: 0.4            # [estimate]
+surface:
+  heave_damping_ns_per_m: 1200.0   # [estimate] ~critical: 2*sqrt(rho g L D * (m + m_f3))
+  roll_pitch_damping_nms: 30.0     # [estimate] wave-making damping of roll/pitch while piercing the surface

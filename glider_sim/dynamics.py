@@ -1,0 +1,434 @@
+"""6-DOF glider dynamics kernel (numba): Leonard/Graver/Bhatta form as used by Zhou 2012 §2.5.
+
+State x (12): north, east, down [m, NED]; roll, pitch, heading [rad, ZYX];
+u, v, w [m/s, body FRD, relative to the water]; p, q, r [rad/s].
+Integrating the water-relative velocity with body-fixed Kirchhoff momenta is the
+irrotational-current formulation (Fossen 2011 §10.3; Nakamura 2013 Eqs. 11-12).
+
+Inputs u_in (5): pump displacement [m^3, + buoyant], battery offsets x and y [m],
+roll-mass offset y [m], wingtip deflection [rad, + rolls to starboard] (all true values).
+
+The parameter vector layout is given by the integer constants below; glider_sim.vehicle fills it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# ---- parameter vector layout -------------------------------------------------------
+G = 0
+MASS = 1                      # total rigid mass [kg]
+FM_X, FM_Y, FM_Z = 2, 3, 4    # first mass moment of the fixed masses about the CB [kg m]
+J_FIXED = 5                   # 9 entries, row-major: J_s + J_added - sum m r^r^ of fixed masses
+MF1, MF2, MF3 = 14, 15, 16    # added masses [kg]
+MP, RP_X, RP_Y, RP_Z = 17, 18, 19, 20   # pitch battery mass and neutral position
+MT, RT_X, RT_Y, RT_Z = 21, 22, 23, 24   # roll mass and neutral position
+V0 = 25                       # neutral displaced volume [m^3]
+EPS = 26                      # hull compressibility [1/Pa]
+ALPHA_T, T_REF = 27, 28       # thermal expansion [1/K], reference temperature [C]
+RPUMP_X, RPUMP_Y, RPUMP_Z = 29, 30, 31
+KD0, KD, KBETA, KL0, KL = 32, 33, 34, 35, 36
+KMR, KQ1, KM0, KM, KQ2, KMY, KQ3 = 37, 38, 39, 40, 41, 42, 43
+KPP, KQQ, KRR = 44, 45, 46    # quadratic rate damping [N m s^2]
+DRAG_GROWTH = 47              # fractional K_D0 growth per second
+TIP_AREA, TIP_ARM, TIP_SLOPE, TIP_AR, TIP_STALL = 48, 49, 50, 51, 52
+CUR_N, CUR_E, SHEAR_N, SHEAR_E = 53, 54, 55, 56
+HULL_L, HULL_D = 57, 58
+SURF_HEAVE_DAMP, SURF_ROT_DAMP = 59, 60
+REST_CLEAR, MU_S, MU_K = 61, 62, 63
+NPARAM = 64
+
+N_SLICES = 8                  # hull slices for the free-surface buoyancy integral
+FREE, RESTING = 0, 1          # contact modes
+
+# info vector written by advance()
+INFO_TOUCHDOWNS, INFO_TD_VZ, INFO_TD_SPEED, INFO_NORMAL_N, INFO_SUBMERGED = 0, 1, 2, 3, 4
+NINFO = 5
+
+
+@njit(cache=True)
+def profile_at(prof, dz, depth):
+    """Linear interpolation in uniform depth tables prof[k, i] at depth (clamped to the table)."""
+    n = prof.shape[1]
+    s = depth / dz
+    if s <= 0.0:
+        return prof[:, 0]
+    i = int(s)
+    if i >= n - 1:
+        return prof[:, n - 1]
+    f = s - i
+    return prof[:, i] * (1.0 - f) + prof[:, i + 1] * f
+
+
+# profile rows
+PROF_RHO, PROF_TEMP, PROF_PRES, PROF_CN, PROF_CE = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def seabed_at(sb_n, sb_e, sb_d, north, east):
+    """Bilinear seabed depth on a (north, east) grid, clamped at the edges."""
+    nn, ne = sb_n.shape[0], sb_e.shape[0]
+    if nn == 1 and ne == 1:
+        return sb_d[0, 0]
+    i = min(max(np.searchsorted(sb_n, north) - 1, 0), max(nn - 2, 0))
+    j = min(max(np.searchsorted(sb_e, east) - 1, 0), max(ne - 2, 0))
+    fi = 0.0 if nn == 1 else min(max((north - sb_n[i]) / (sb_n[i + 1] - sb_n[i]), 0.0), 1.0)
+    fj = 0.0 if ne == 1 else min(max((east - sb_e[j]) / (sb_e[j + 1] - sb_e[j]), 0.0), 1.0)
+    i1 = min(i + 1, nn - 1)
+    j1 = min(j + 1, ne - 1)
+    return ((1 - fi) * (1 - fj) * sb_d[i, j] + (1 - fi) * fj * sb_d[i, j1]
+            + fi * (1 - fj) * sb_d[i1, j] + fi * fj * sb_d[i1, j1])
+
+
+@njit(cache=True)
+def rotation(phi, theta, psi):
+    """R_EB body-to-NED rotation, ZYX Euler angles (Zhou 2012 eq. 2.5)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    R = np.empty((3, 3))
+    R[0, 0] = cp * ct
+    R[0, 1] = -sp * cf + cp * st * sf
+    R[0, 2] = sp * sf + cp * cf * st
+    R[1, 0] = sp * ct
+    R[1, 1] = cp * cf + sp * st * sf
+    R[1, 2] = -cp * sf + sp * st * cf
+    R[2, 0] = -st
+    R[2, 1] = ct * sf
+    R[2, 2] = ct * cf
+    return R
+
+
+@njit(cache=True)
+def cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def matvec(R, v):
+    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
+                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
+                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
+
+
+@njit(cache=True)
+def water_current(P, prof, dz, depth):
+    """Current over ground (NED) at depth: environment profile plus the ocean_current effect."""
+    env = profile_at(prof, dz, depth)
+    return (env[PROF_CN] + P[CUR_N] + P[SHEAR_N] * depth,
+            env[PROF_CE] + P[CUR_E] + P[SHEAR_E] * depth)
+
+
+@njit(cache=True)
+def displaced_volume(P, pressure_pa, temp_c, pump_m3):
+    """V0·(1 − ε p)·(1 + α (T − T_ref)) + ΔV_pump: hull compressibility and thermal expansion
+    (effects library; Nakamura 2013 §I notes both are large at 3000 m) plus the buoyancy engine."""
+    return P[V0] * (1.0 - P[EPS] * pressure_pa) * (1.0 + P[ALPHA_T] * (temp_c - P[T_REF])) + pump_m3
+
+
+@njit(cache=True)
+def segment_fraction(centre_depth, radius):
+    """Submerged area fraction of a circular section whose centre is at centre_depth (circle segment)."""
+    if centre_depth >= radius:
+        return 1.0
+    if centre_depth <= -radius:
+        return 0.0
+    a = 2.0 * math.acos(-centre_depth / radius)
+    return (a - math.sin(a)) / (2.0 * math.pi)
+
+
+@njit(cache=True)
+def emerged_slices(P, depth, theta):
+    """Per-slice emerged volume fractions of the hull near the surface (sum = emerged share)."""
+    d = np.zeros(N_SLICES)
+    half = 0.5 * P[HULL_L]
+    if depth > half + P[HULL_D]:
+        return d
+    st = math.sin(theta)
+    for i in range(N_SLICES):
+        x = -half + (i + 0.5) * P[HULL_L] / N_SLICES
+        d[i] = (1.0 - segment_fraction(depth - x * st, 0.5 * P[HULL_D])) / N_SLICES
+    return d
+
+
+@njit(cache=True)
+def external_loads(t, x, u_in, P, prof, dz):
+    """Gravity, buoyancy, hydrodynamic, wingtip and surface loads in the body frame.
+
+    Returns (F, T, submerged_fraction, rho); T is about the centre of buoyancy (body origin).
+    """
+    phi, theta = x[3], x[4]
+    R = rotation(phi, theta, x[5])
+    k = R[2, :]                                   # R^T e3: gravity direction in the body frame
+    env = profile_at(prof, dz, max(x[2], 0.0))
+    rho, pres = env[PROF_RHO], env[PROF_PRES]
+    g = P[G]
+
+    # masses and buoyancy (Zhou 2012 eqs. 2.36, 2.39: m0 g R^T e3 and sum r_i x m_i g R^T e3)
+    fm = np.empty(3)
+    fm[0] = P[FM_X] + P[MP] * (P[RP_X] + u_in[1]) + P[MT] * P[RT_X]
+    fm[1] = P[FM_Y] + P[MP] * (P[RP_Y] + u_in[2]) + P[MT] * (P[RT_Y] + u_in[3])
+    fm[2] = P[FM_Z] + P[MP] * P[RP_Z] + P[MT] * P[RT_Z]
+    vol = displaced_volume(P, pres, env[PROF_TEMP], u_in[0])
+    emerged = emerged_slices(P, x[2], theta)
+    emerged_share = emerged.sum()
+    sub = 1.0 - emerged_share
+    F = (P[MASS] - rho * vol * sub) * g * k
+    T = g * cross(fm, k)
+    rpump = np.array([P[RPUMP_X], P[RPUMP_Y], P[RPUMP_Z]])
+    T -= rho * g * u_in[0] * cross(rpump, k)     # buoyancy of the pump displacement acts at the pump
+    if emerged_share > 0.0:
+        # lost buoyancy of each emerged slice acts at that slice: restoring trim at the surface
+        arm = 0.0
+        for i in range(N_SLICES):
+            arm += emerged[i] * (-0.5 * P[HULL_L] + (i + 0.5) * P[HULL_L] / N_SLICES)
+        lost = rho * vol * g * arm
+        T[1] += -lost * k[2]
+        T[2] += lost * k[1]
+
+    # hydrodynamics in the stream frame (Zhou 2012 §2.5.3, Table 2.3; Bhatta form)
+    u, v, w = x[6], x[7], x[8]
+    p, q, r = x[9], x[10], x[11]
+    V2 = u * u + v * v + w * w
+    if V2 > 1e-12:
+        Vs = math.sqrt(V2)
+        alpha = math.atan2(w, u)
+        beta = math.asin(min(max(v / Vs, -1.0), 1.0))
+        sa, ca = math.sin(alpha), math.cos(alpha)
+        sb, cb = math.sin(beta), math.cos(beta)
+        a_lin = sa * ca                            # = alpha + O(alpha^3), bounded through 90 deg
+        a_sq = sa * sa                             # = alpha^2 + O(alpha^4)
+        drag = (P[KD0] * (1.0 + P[DRAG_GROWTH] * t) + P[KD] * a_sq) * V2
+        side = P[KBETA] * beta * V2
+        lift = (P[KL0] + P[KL] * a_lin) * V2
+        m1 = (P[KMR] * beta + P[KQ1] * p) * V2
+        m2 = (P[KM0] + P[KM] * a_lin + P[KQ2] * q) * V2
+        m3 = (P[KMY] * beta + P[KQ3] * r) * V2
+        # R_BW maps stream-frame (-D, SF, -L) and moments into the body frame (Zhou eq. 2.6-2.9)
+        f1, f2, f3 = -drag, side, -lift
+        F[0] += sub * (ca * cb * f1 - ca * sb * f2 - sa * f3)
+        F[1] += sub * (sb * f1 + cb * f2)
+        F[2] += sub * (sa * cb * f1 - sa * sb * f2 + ca * f3)
+        T[0] += sub * (ca * cb * m1 - ca * sb * m2 - sa * m3)
+        T[1] += sub * (sb * m1 + cb * m2)
+        T[2] += sub * (sa * cb * m1 - sa * sb * m2 + ca * m3)
+
+        # deflectable wingtips (Zhou 2012 §3.2, DWM): antisymmetric NACA0012 tip lift increments
+        delta = u_in[4]
+        if P[TIP_AREA] > 0.0 and delta != 0.0:
+            qS = 0.5 * rho * V2 * P[TIP_AREA] * sub
+            stall = P[TIP_STALL]
+            a0 = min(max(alpha, -stall), stall)
+            aL = min(max(alpha + delta, -stall), stall)
+            aR = min(max(alpha - delta, -stall), stall)
+            dL_left = qS * P[TIP_SLOPE] * (aL - a0)
+            dL_right = qS * P[TIP_SLOPE] * (aR - a0)
+            k_ind = P[TIP_SLOPE] ** 2 / (math.pi * P[TIP_AR])   # induced drag C_Di = C_L^2/(pi AR)
+            dD_left = qS * k_ind * (aL * aL - a0 * a0)
+            dD_right = qS * k_ind * (aR * aR - a0 * a0)
+            T[0] += P[TIP_ARM] * (dL_left - dL_right) * ca
+            T[2] += -P[TIP_ARM] * (dD_left - dD_right)
+            F[2] -= (dL_left + dL_right) * ca
+            F[0] -= dD_left + dD_right
+
+    # quadratic viscous rate damping, dominant near zero speed (Nakamura 2013 §VI, Figs. 29-33)
+    T[0] -= P[KPP] * abs(p) * p
+    T[1] -= P[KQQ] * abs(q) * q
+    T[2] -= P[KRR] * abs(r) * r
+
+    # wave-making damping while the hull pierces the surface (estimated, see vehicle YAML)
+    if emerged_share > 0.0:
+        ws = min(1.0, emerged_share / 0.02)
+        cn, ce = water_current(P, prof, dz, max(x[2], 0.0))
+        w_down = R[2, 0] * u + R[2, 1] * v + R[2, 2] * w
+        F -= ws * P[SURF_HEAVE_DAMP] * w_down * k
+        T[0] -= ws * P[SURF_ROT_DAMP] * p
+        T[1] -= ws * P[SURF_ROT_DAMP] * q
+    return F, T, sub, rho
+
+
+@njit(cache=True)
+def generalized_inertia(u_in, P):
+    """6x6 I = [[M, C], [C^T, J]] with point masses at their current positions (Zhou eqs. 2.21-2.31)."""
+    rp = np.array([P[RP_X] + u_in[1], P[RP_Y] + u_in[2], P[RP_Z]])
+    rt = np.array([P[RT_X], P[RT_Y] + u_in[3], P[RT_Z]])
+    fm = np.array([P[FM_X], P[FM_Y], P[FM_Z]]) + P[MP] * rp + P[MT] * rt
+    I6 = np.zeros((6, 6))
+    I6[0, 0] = P[MASS] + P[MF1]
+    I6[1, 1] = P[MASS] + P[MF2]
+    I6[2, 2] = P[MASS] + P[MF3]
+    # C = -sum m r^ ;  D = C^T
+    I6[0, 4] = fm[2]
+    I6[0, 5] = -fm[1]
+    I6[1, 3] = -fm[2]
+    I6[1, 5] = fm[0]
+    I6[2, 3] = fm[1]
+    I6[2, 4] = -fm[0]
+    for a in range(3):
+        for b in range(3):
+            I6[3 + b, a] = I6[a, 3 + b]
+            I6[3 + a, 3 + b] = P[J_FIXED + 3 * a + b]
+    _add_point_inertia(I6, P[MP], rp)
+    _add_point_inertia(I6, P[MT], rt)
+    return I6, fm
+
+
+@njit(cache=True)
+def _add_point_inertia(I6, m, rr):
+    """Point-mass inertia about the CB: -m r^ r^ = m ((r.r) I - r r^T) (Zhou eq. 2.27-2.30)."""
+    rr2 = rr[0] ** 2 + rr[1] ** 2 + rr[2] ** 2
+    for a in range(3):
+        for b in range(3):
+            I6[3 + a, 3 + b] += m * ((rr2 if a == b else 0.0) - rr[a] * rr[b])
+
+
+@njit(cache=True)
+def solve6(A, b):
+    """Gaussian elimination with partial pivoting for the 6x6 inertia system."""
+    A = A.copy()
+    b = b.copy()
+    n = 6
+    for c in range(n):
+        piv = c
+        for rr in range(c + 1, n):
+            if abs(A[rr, c]) > abs(A[piv, c]):
+                piv = rr
+        if piv != c:
+            for k in range(n):
+                A[c, k], A[piv, k] = A[piv, k], A[c, k]
+            b[c], b[piv] = b[piv], b[c]
+        for rr in range(c + 1, n):
+            f = A[rr, c] / A[c, c]
+            for k in range(c, n):
+                A[rr, k] -= f * A[c, k]
+            b[rr] -= f * b[c]
+    xs = np.zeros(n)
+    for c in range(n - 1, -1, -1):
+        s = b[c]
+        for k in range(c + 1, n):
+            s -= A[c, k] * xs[k]
+        xs[c] = s / A[c, c]
+    return xs
+
+
+@njit(cache=True)
+def rhs(t, x, u_in, P, prof, dz):
+    """dx/dt: Zhou 2012 eqs. 2.36-2.41 (momenta) and 2.10-2.14 (kinematics)."""
+    dx = np.empty(12)
+    vel = x[6:9]
+    om = x[9:12]
+    I6, fm = generalized_inertia(u_in, P)
+    Pm = np.empty(3)
+    Lm = np.empty(3)
+    for a in range(3):
+        Pm[a] = I6[a, 0] * vel[0] + I6[a, 1] * vel[1] + I6[a, 2] * vel[2] + \
+            I6[a, 3] * om[0] + I6[a, 4] * om[1] + I6[a, 5] * om[2]
+        Lm[a] = I6[3 + a, 0] * vel[0] + I6[3 + a, 1] * vel[1] + I6[3 + a, 2] * vel[2] + \
+            I6[3 + a, 3] * om[0] + I6[3 + a, 4] * om[1] + I6[3 + a, 5] * om[2]
+    F, T, sub, rho = external_loads(t, x, u_in, P, prof, dz)
+    dP = cross(Pm, om) + F                        # eq. 2.36
+    dL = cross(Lm, om) + cross(Pm, vel) + T       # eq. 2.39 (P x v carries the Munk moment)
+    acc = solve6(I6, np.concatenate((dP, dL)))
+    phi, theta, psi = x[3], x[4], x[5]
+    R = rotation(phi, theta, psi)
+    cn, ce = water_current(P, prof, dz, max(x[2], 0.0))
+    dx[0] = R[0, 0] * vel[0] + R[0, 1] * vel[1] + R[0, 2] * vel[2] + cn
+    dx[1] = R[1, 0] * vel[0] + R[1, 1] * vel[1] + R[1, 2] * vel[2] + ce
+    dx[2] = R[2, 0] * vel[0] + R[2, 1] * vel[1] + R[2, 2] * vel[2]
+    sf, cf = math.sin(phi), math.cos(phi)
+    ct = math.cos(theta)
+    dx[3] = om[0] + (om[1] * sf + om[2] * cf) * math.tan(theta)
+    dx[4] = om[1] * cf - om[2] * sf
+    dx[5] = (om[1] * sf + om[2] * cf) / ct
+    dx[6:12] = acc
+    return dx
+
+
+@njit(cache=True)
+def _set_rest(x, P, prof, dz, seabed):
+    """Place the vehicle lying level on the seabed, at rest over ground."""
+    x[2] = seabed - P[REST_CLEAR]
+    x[3] = 0.0
+    x[4] = 0.0
+    x[9] = 0.0
+    x[10] = 0.0
+    x[11] = 0.0
+    cn, ce = water_current(P, prof, dz, x[2])
+    R = rotation(0.0, 0.0, x[5])
+    # body velocity relative to water = R^T (0 - current)
+    for a in range(3):
+        x[6 + a] = -(R[0, a] * cn + R[1, a] * ce)
+
+
+@njit(cache=True)
+def lowest_point_depth(x, P):
+    """Depth of the lowest point of a cylindrical hull of length L and diameter D."""
+    return x[2] + 0.5 * P[HULL_L] * abs(math.sin(x[4])) + 0.5 * P[HULL_D] * math.cos(x[4]) * math.cos(x[3])
+
+
+@njit(cache=True)
+def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
+    """Advance by dt with fixed RK4 substeps of at most h_max; hybrid seabed contact.
+
+    Contact is a constraint, not a penalty spring, so no contact stiffness enters the integrator:
+    touchdown is an inelastic impact that leaves the hull level on the bottom; while resting, the
+    normal force is the net downward load, Coulomb friction holds or resists sliding, and the
+    vehicle lifts off as soon as the net vertical load points up. Resting substeps cost one load
+    evaluation and no integration.
+    Returns the new mode; x is updated in place.
+    """
+    nsub = max(1, int(math.ceil(dt / h_max - 1e-9)))
+    h = dt / nsub
+    for i in range(nsub):
+        tt = t + i * h
+        if mode == FREE:
+            k1 = rhs(tt, x, u_in, P, prof, dz)
+            k2 = rhs(tt + 0.5 * h, x + 0.5 * h * k1, u_in, P, prof, dz)
+            k3 = rhs(tt + 0.5 * h, x + 0.5 * h * k2, u_in, P, prof, dz)
+            k4 = rhs(tt + h, x + h * k3, u_in, P, prof, dz)
+            vz = k1[2]
+            x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
+            if lowest_point_depth(x, P) >= seabed:
+                info[INFO_TOUCHDOWNS] += 1.0
+                info[INFO_TD_VZ] = vz
+                info[INFO_TD_SPEED] = math.sqrt(k1[0] ** 2 + k1[1] ** 2 + k1[2] ** 2)
+                _set_rest(x, P, prof, dz, seabed)
+                mode = RESTING
+        else:
+            F, T, sub, rho = external_loads(tt, x, u_in, P, prof, dz)
+            R = rotation(x[3], x[4], x[5])
+            fe = matvec(R, F)
+            normal = fe[2]
+            info[INFO_NORMAL_N] = max(normal, 0.0)
+            if normal <= 0.0:
+                mode = FREE                         # buoyant: lift off from rest
+                continue
+            # over-ground horizontal velocity while on the bottom
+            cn, ce = water_current(P, prof, dz, x[2])
+            ve = matvec(R, x[6:9])
+            vn, vE = ve[0] + cn, ve[1] + ce
+            speed = math.sqrt(vn * vn + vE * vE)
+            fh = math.sqrt(fe[0] ** 2 + fe[1] ** 2)
+            if speed < 1e-6 and fh <= P[MU_S] * normal:
+                continue                            # static friction holds: nothing moves
+            meff = P[MASS] + P[MF1]
+            if speed > 1e-6:
+                an = (fe[0] - P[MU_K] * normal * vn / speed) / meff
+                ae = (fe[1] - P[MU_K] * normal * vE / speed) / meff
+            else:
+                an = fe[0] * (1.0 - P[MU_K] * normal / fh) / meff
+                ae = fe[1] * (1.0 - P[MU_K] * normal / fh) / meff
+            nvn, nve = vn + an * h, vE + ae * h
+            if speed > 1e-6 and nvn * vn + nve * vE < 0.0:
+                nvn, nve = 0.0, 0.0                 # friction stops the slide, it cannot reverse it
+            x[0] += 0.5 * (vn + nvn) * h
+            x[1] += 0.5 * (vE + nve) * h
+            seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
+            x[2] = seabed - P[REST_CLEAR]
+            cn, ce = water_current(P, prof, dz, x[2])
+            for a in range(3):
+                x[6 + a] = R[0, a] * (nvn - cn) + R[1, a] * (nve - ce)
+    return mode

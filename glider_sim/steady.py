@@ -1,0 +1,124 @@
+"""Steady glide and steady spiral solved directly from the 6-DOF equations (no time simulation).
+
+A steady spiral has constant body velocity and a body rate ω = ψ̇·Rᵀe3 (Zhou 2012 §2.7; reference §7);
+the unknowns (u, v, w, φ, θ, ψ̇) make the six momentum derivatives zero.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import root
+
+from . import dynamics as dyn
+from .vehicle import Vehicle
+
+
+def uniform_profile(rho: float, temp_c: float = 10.0, max_depth_m: float = 100.0, g: float = 9.81,
+                    dz: float = 10.0) -> tuple[np.ndarray, float]:
+    """Kernel profile table for a uniform water column (hydrostatic pressure ρ g z)."""
+    n = max(2, int(math.ceil(max_depth_m / dz)) + 1)
+    z = np.arange(n) * dz
+    prof = np.zeros((5, n))
+    prof[dyn.PROF_RHO] = rho
+    prof[dyn.PROF_TEMP] = temp_c
+    prof[dyn.PROF_PRES] = rho * g * z
+    return prof, dz
+
+
+@dataclass
+class SteadyResult:
+    speed_mps: float
+    pitch_deg: float
+    roll_deg: float
+    aoa_deg: float
+    sideslip_deg: float
+    glide_angle_deg: float          # path angle to the horizontal, magnitude
+    vertical_speed_mps: float       # depth rate, + descending (Zhou 2012 Table 2.5 convention)
+    horizontal_speed_mps: float
+    turn_rate_deg_s: float
+    turn_radius_m: float | None
+    turn_direction: str | None      # 'starboard' (clockwise from above) or 'port'
+    lift_n: float
+    drag_n: float
+    net_buoyancy_n: float           # + buoyant
+    body_velocity_mps: tuple
+    body_rates_radps: tuple
+
+    def as_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+def _state(z: np.ndarray, depth: float) -> np.ndarray:
+    u, v, w, phi, theta, psidot = z
+    k = np.array([-math.sin(theta), math.cos(theta) * math.sin(phi), math.cos(theta) * math.cos(phi)])
+    x = np.zeros(12)
+    x[2] = depth
+    x[3], x[4] = phi, theta
+    x[6:9] = u, v, w
+    x[9:12] = psidot * k
+    return x
+
+
+def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_mm: float = 0.0,
+                 battery_y_mm: float = 0.0, wingtip_deg: float = 0.0, density: float | None = None,
+                 depth_m: float = 50.0, params: np.ndarray | None = None) -> SteadyResult:
+    """Steady flight for fixed actuator settings; raises RuntimeError when no equilibrium is found."""
+    rho = vehicle.reference_density if density is None else density
+    P = vehicle.param_vector() if params is None else params
+    prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.G])
+    lateral = np.array([battery_y_mm * 1e-3, roll_mass_mm * 1e-3, math.radians(wingtip_deg)])
+
+    def inputs(scale: float) -> np.ndarray:
+        return np.array([pump_cc * 1e-6, battery_mm * 1e-3, scale * lateral[0], scale * lateral[1],
+                         scale * lateral[2]])
+
+    def residual(z, u_in):
+        return dyn.rhs(0.0, _state(z, depth_m), u_in, P, prof, dz)[6:12]
+
+    x0 = _state(np.zeros(6), depth_m)
+    F, _, _, _ = dyn.external_loads(0.0, x0, inputs(0.0), P, prof, dz)
+    net_down = F[2]                                  # at rest and level: weight minus buoyancy
+    if abs(net_down) < 1e-9:
+        raise RuntimeError("vehicle is neutrally buoyant: no steady glide")
+    sign = 1.0 if net_down > 0 else -1.0             # +1 dives, -1 climbs
+    gamma = math.radians(30.0)
+    speed = math.sqrt(abs(net_down) * math.sin(gamma) / P[dyn.KD0])
+    alpha = sign * math.radians(2.0)
+    z = np.array([speed * math.cos(alpha), 0.0, speed * math.sin(alpha), 0.0, -sign * (gamma - abs(alpha)), 0.0])
+    steps = [0.0] + ([s for s in np.linspace(0.1, 1.0, 10)] if np.any(lateral != 0.0) else [])
+    for scale in steps:                              # continuation from the symmetric glide
+        sol = root(residual, z, args=(inputs(scale),), method="hybr", options={"xtol": 1e-12})
+        if not sol.success or np.max(np.abs(residual(sol.x, inputs(scale)))) > 1e-8:
+            raise RuntimeError(f"no steady flight found ({sol.message})")
+        z = sol.x
+    return _describe(z, inputs(1.0), P, prof, dz, depth_m)
+
+
+def _describe(z, u_in, P, prof, dz, depth_m) -> SteadyResult:
+    u, v, w, phi, theta, psidot = z
+    x = _state(z, depth_m)
+    R = dyn.rotation(phi, theta, 0.0)
+    vel_earth = R @ x[6:9]
+    horizontal = math.hypot(vel_earth[0], vel_earth[1])
+    speed = math.sqrt(u * u + v * v + w * w)
+    alpha = math.atan2(w, u)
+    beta = math.asin(v / speed)
+    V2 = speed * speed
+    drag = (P[dyn.KD0] + P[dyn.KD] * math.sin(alpha) ** 2) * V2
+    lift = (P[dyn.KL0] + P[dyn.KL] * math.sin(alpha) * math.cos(alpha)) * V2
+    x_rest = x.copy()
+    x_rest[6:12] = 0.0
+    F, _, _, _ = dyn.external_loads(0.0, x_rest, u_in, P, prof, dz)
+    turning = abs(psidot) > 1e-7
+    return SteadyResult(
+        speed_mps=speed, pitch_deg=math.degrees(theta), roll_deg=math.degrees(phi),
+        aoa_deg=math.degrees(alpha), sideslip_deg=math.degrees(beta),
+        glide_angle_deg=abs(math.degrees(math.atan2(vel_earth[2], horizontal))),
+        vertical_speed_mps=float(vel_earth[2]), horizontal_speed_mps=horizontal,
+        turn_rate_deg_s=math.degrees(psidot),
+        turn_radius_m=horizontal / abs(psidot) if turning else None,
+        turn_direction=("starboard" if psidot > 0 else "port") if turning else None,
+        lift_n=lift, drag_n=drag, net_buoyancy_n=float(-(R @ F)[2]),
+        body_velocity_mps=(u, v, w), body_rates_radps=tuple(x[9:12]))

@@ -1,0 +1,212 @@
+"""Vehicle description: YAML -> validated parameters -> the dynamics kernel's parameter vector."""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import dynamics as dyn
+from .config import ConfigError, Section, load_yaml
+
+HYDRO_KEYS = ("K_D0", "K_D", "K_beta", "K_L0", "K_L", "K_MR", "K_q1", "K_M0", "K_M", "K_q2", "K_MY", "K_q3")
+HYDRO_INDEX = {"K_D0": dyn.KD0, "K_D": dyn.KD, "K_beta": dyn.KBETA, "K_L0": dyn.KL0, "K_L": dyn.KL,
+               "K_MR": dyn.KMR, "K_q1": dyn.KQ1, "K_M0": dyn.KM0, "K_M": dyn.KM, "K_q2": dyn.KQ2,
+               "K_MY": dyn.KMY, "K_q3": dyn.KQ3, "K_pp": dyn.KPP, "K_qq": dyn.KQQ, "K_rr": dyn.KRR}
+TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
+            "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "antenna_position_m",
+            "seabed_contact", "surface", "actuators", "effects", "sensors"}
+
+
+@dataclass
+class PointMass:
+    name: str
+    mass_kg: float
+    position_m: np.ndarray
+
+
+@dataclass
+class Vehicle:
+    """A parsed vehicle. `raw` keeps the YAML mapping so that tools can write an updated copy."""
+    name: str
+    source: str
+    raw: dict
+    reference_density: float
+    max_depth_m: float
+    length_m: float
+    diameter_m: float
+    hull: PointMass
+    hull_inertia: np.ndarray
+    fixed: list[PointMass]
+    battery: PointMass
+    roll_mass: PointMass | None
+    added_mass: np.ndarray                 # surge, sway, heave [kg]
+    added_inertia: np.ndarray              # roll, pitch, yaw [kg m^2]
+    hydro: dict[str, float]
+    pump_position: np.ndarray
+    antenna_position: np.ndarray
+    neutral_volume_m3: float
+    wingtip: dict = field(default_factory=dict)
+    contact: dict = field(default_factory=dict)
+    surface: dict = field(default_factory=dict)
+
+    @property
+    def total_mass(self) -> float:
+        return (self.hull.mass_kg + sum(m.mass_kg for m in self.fixed) + self.battery.mass_kg
+                + (self.roll_mass.mass_kg if self.roll_mass else 0.0))
+
+    def battery_mm_for_cg_shift(self, cg_shift_mm: float) -> float:
+        """Battery offset that moves the whole-vehicle CG by cg_shift_mm (m_total·Δx_G = m_p·Δx_p)."""
+        return cg_shift_mm * self.total_mass / self.battery.mass_kg
+
+    def actuator_section(self) -> Section:
+        return Section(self.raw.get("actuators"), self.source, "actuators")
+
+    def effects_section(self) -> Section:
+        return Section(self.raw.get("effects"), self.source, "effects")
+
+    def sensors_section(self) -> Section:
+        return Section(self.raw.get("sensors"), self.source, "sensors")
+
+    def with_effects(self, effects: dict) -> "Vehicle":
+        """A copy whose YAML `effects:` mapping is replaced."""
+        raw = copy.deepcopy(self.raw)
+        raw["effects"] = copy.deepcopy(effects)
+        return parse_vehicle(raw, self.source)
+
+    def param_vector(self, g: float = 9.81) -> np.ndarray:
+        """Kernel parameters with every effect off (glider_sim.effects switches them on)."""
+        P = np.zeros(dyn.NPARAM)
+        P[dyn.G] = g
+        P[dyn.MASS] = self.total_mass
+        fixed_moment = self.hull.mass_kg * self.hull.position_m
+        J = np.diag(self.hull_inertia) + np.diag(self.added_inertia)
+        for pm in [self.hull] + self.fixed:
+            r = pm.position_m
+            J += pm.mass_kg * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+            if pm is not self.hull:
+                fixed_moment = fixed_moment + pm.mass_kg * r
+        P[dyn.FM_X:dyn.FM_Z + 1] = fixed_moment
+        P[dyn.J_FIXED:dyn.J_FIXED + 9] = J.ravel()
+        P[dyn.MF1:dyn.MF3 + 1] = self.added_mass
+        P[dyn.MP] = self.battery.mass_kg
+        P[dyn.RP_X:dyn.RP_Z + 1] = self.battery.position_m
+        if self.roll_mass is not None:
+            P[dyn.MT] = self.roll_mass.mass_kg
+            P[dyn.RT_X:dyn.RT_Z + 1] = self.roll_mass.position_m
+        P[dyn.V0] = self.neutral_volume_m3
+        P[dyn.T_REF] = 10.0
+        P[dyn.RPUMP_X:dyn.RPUMP_Z + 1] = self.pump_position
+        for key, value in self.hydro.items():
+            P[HYDRO_INDEX[key]] = value
+        if self.wingtip:
+            a0 = self.wingtip["lift_slope_2d_per_rad"]
+            ar = self.wingtip["aspect_ratio"]
+            P[dyn.TIP_AREA] = self.wingtip["area_m2"]
+            P[dyn.TIP_ARM] = self.wingtip["arm_m"]
+            P[dyn.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite-span slope (Prandtl lifting line)
+            P[dyn.TIP_AR] = ar
+            P[dyn.TIP_STALL] = math.radians(self.wingtip["stall_deg"])
+        P[dyn.HULL_L] = self.length_m
+        P[dyn.HULL_D] = self.diameter_m
+        P[dyn.SURF_HEAVE_DAMP] = self.surface["heave_damping_ns_per_m"]
+        P[dyn.SURF_ROT_DAMP] = self.surface["roll_pitch_damping_nms"]
+        P[dyn.REST_CLEAR] = self.contact["rest_clearance_m"]
+        P[dyn.MU_S] = self.contact["static_friction"]
+        P[dyn.MU_K] = self.contact["kinetic_friction"]
+        return P
+
+
+def _point_mass(sec: Section, name: str, position_key: str = "position_m") -> PointMass:
+    sec.unknown_keys({"mass_kg", position_key, "inertia_kgm2", "name", "note"})
+    return PointMass(sec.string("name", name), sec.number("mass_kg", positive=True),
+                     np.array(sec.vector(position_key, 3)))
+
+
+def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
+    """Validate a vehicle mapping; every problem raises ConfigError naming the file and field."""
+    root = Section(data, source)
+    root.unknown_keys(TOP_KEYS)
+    hull_geom = root.section("hull")
+    hull_geom.unknown_keys({"length_m", "diameter_m"})
+    masses = root.section("masses")
+    masses.unknown_keys({"hull", "fixed", "battery", "roll_mass"})
+    hull_sec = masses.section("hull")
+    hull = _point_mass(hull_sec, "hull")
+    fixed_list = masses.data.get("fixed", [])
+    if not isinstance(fixed_list, list):
+        raise masses.error("fixed", "must be a list of point masses")
+    fixed = [_point_mass(Section(item, source, f"masses.fixed[{i}]"), f"fixed{i}")
+             for i, item in enumerate(fixed_list)]
+    battery = _point_mass(masses.section("battery"), "battery", "neutral_position_m")
+    roll_mass = (_point_mass(masses.section("roll_mass"), "roll_mass", "neutral_position_m")
+                 if masses.has("roll_mass") else None)
+    added = root.section("added_mass")
+    added.unknown_keys({"surge_kg", "sway_kg", "heave_kg", "roll_kgm2", "pitch_kgm2", "yaw_kgm2"})
+    hydro_sec = root.section("hydrodynamics")
+    hydro_sec.unknown_keys(set(HYDRO_INDEX))
+    hydro = {k: hydro_sec.number(k) for k in HYDRO_KEYS}
+    for k in ("K_pp", "K_qq", "K_rr"):
+        hydro[k] = hydro_sec.number(k, 0.0, min=0.0)
+    if hydro["K_D0"] <= 0:
+        raise hydro_sec.error("K_D0", "parasitic drag must be > 0")
+    rho_ref = root.number("reference_density_kgm3", min=900.0, max=1100.0)
+    length = hull_geom.number("length_m", positive=True)
+    diameter = hull_geom.number("diameter_m", positive=True)
+    wingtip = {}
+    if root.has("wingtips"):
+        ws = root.section("wingtips")
+        ws.unknown_keys({"area_m2", "arm_m", "lift_slope_2d_per_rad", "aspect_ratio", "stall_deg"})
+        wingtip = {"area_m2": ws.number("area_m2", positive=True), "arm_m": ws.number("arm_m", positive=True),
+                   "lift_slope_2d_per_rad": ws.number("lift_slope_2d_per_rad", positive=True),
+                   "aspect_ratio": ws.number("aspect_ratio", positive=True),
+                   "stall_deg": ws.number("stall_deg", 12.0, positive=True)}
+    cs = root.section("seabed_contact", required=False)
+    cs.unknown_keys({"rest_clearance_m", "static_friction", "kinetic_friction"})
+    contact = {"rest_clearance_m": cs.number("rest_clearance_m", 0.5 * diameter, positive=True),
+               "static_friction": cs.number("static_friction", 0.5, min=0.0),
+               "kinetic_friction": cs.number("kinetic_friction", 0.4, min=0.0)}
+    ss = root.section("surface", required=False)
+    ss.unknown_keys({"heave_damping_ns_per_m", "roll_pitch_damping_nms"})
+    surface = {"heave_damping_ns_per_m": ss.number("heave_damping_ns_per_m", 500.0, min=0.0),
+               "roll_pitch_damping_nms": ss.number("roll_pitch_damping_nms", 20.0, min=0.0)}
+    vehicle = Vehicle(
+        name=root.string("name"), source=str(source), raw=data, reference_density=rho_ref,
+        max_depth_m=root.number("max_depth_m", positive=True), length_m=length, diameter_m=diameter,
+        hull=hull, hull_inertia=np.array(hull_sec.vector("inertia_kgm2", 3)), fixed=fixed,
+        battery=battery, roll_mass=roll_mass,
+        added_mass=np.array([added.number("surge_kg", min=0.0), added.number("sway_kg", min=0.0),
+                             added.number("heave_kg", min=0.0)]),
+        added_inertia=np.array([added.number("roll_kgm2", min=0.0), added.number("pitch_kgm2", min=0.0),
+                                added.number("yaw_kgm2", min=0.0)]),
+        hydro=hydro, pump_position=np.array(root.vector("pump_position_m", 3)),
+        antenna_position=np.array(root.vector("antenna_position_m", 3)),
+        neutral_volume_m3=0.0, wingtip=wingtip, contact=contact, surface=surface)
+    vehicle.neutral_volume_m3 = root.number("neutral_volume_m3", vehicle.total_mass / rho_ref, positive=True)
+    # parse the sub-configs now so that a bad field fails at load time, naming the file
+    from .actuators import actuators_from_config
+    from .effects import parse_effects
+    actuators_from_config(vehicle.actuator_section())
+    parse_effects(vehicle.effects_section())
+    return vehicle
+
+
+def load_vehicle(path: str | Path) -> Vehicle:
+    return parse_vehicle(load_yaml(path), path)
+
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+
+
+def config_path(relative: str) -> Path:
+    """A shipped config file: from the source tree, else from the installed share/glider_sim."""
+    candidate = CONFIG_DIR / relative
+    if candidate.exists():
+        return candidate
+    import sys
+    shared = Path(sys.prefix) / "share" / "glider_sim" / "config" / relative
+    if shared.exists():
+        return shared
+    raise ConfigError(relative, "<file>", "no such shipped config file")
