@@ -53,4 +53,36 @@ seabed_contact:
   kinetic_friction: 0.4            # [estimate]
 surface:
   heave_damping_ns_per_m: 1200.0   # [estimate] ~critical: 2*sqrt(rho g L D * (m + m_f3))
-  roll_pitch_damping_nms: 30.0     # [estimate] wave-making damping of roll/pitch while piercing the surface
+  roll_pitch_damping_nms: 150.0    # [estimate] ~critical for the waterplane pitch stiffness rho g D L^3/12 = 590 N m/rad
+actuators:
+  pump:                            # electric nose piston, +-250 cm^3 (thesis §1.3.1); Nam 2017 Eqs. 8-10 form
+    min_cc: -250.0
+    max_cc: 250.0
+    piston_area_m2: 0.005          # [estimate] 80 mm piston, 100 mm stroke = 500 cc
+    pump_displacement_m3_per_rev: 2.0e-6     # [estimate] D*omega/2pi = 20 cc/s at the surface
+    motor_speed_rad_s: 62.83
+    leak_coeff_m3_per_s_per_pa: 2.5e-12      # [estimate] 15 cc/s at 200 m
+    retract_quartic: [0.0, 0.0, 0.0, 5.0e-6, 0.004]   # [estimate] 20 cc/s at the surface, 25 cc/s at 200 m
+    motor_efficiency: 0.5
+    valve_power_w: 1.0
+    deadband_cc: 0.5
+  battery:                         # lead screw on a DC motor under closed-loop position control (§2.6)
+    min_mm: -11.1                  # travel 26.7 ... 28.7 cm about the 27.81 cm balance point (Table 2.2)
+    max_mm: 8.9
+    motor_speed_rad_s: 62.83
+    screw_lead_m: 0.001
+    gear_ratio: 5.0                # -> 2 mm/s
+    motor_power_w: 2.0
+    deadband_mm: 0.2
+  roll_mass:                       # ARTM trim mass, +-6 cm (Table 2.2)
+    min_mm: -60.0
+    max_mm: 60.0
+    speed_mm_s: 4.0                # [estimate]
+    motor_power_w: 1.5             # [estimate]
+    deadband_mm: 0.2
+  wingtip:                         # DWM miniature geared stepper in the wing (thesis abstract, Ch. 3)
+    step_deg: 0.1125               # [estimate] 1.8 deg motor step through 16:1 gearing
+    max_step_rate_hz: 40.0         # [estimate] 4.5 deg/s
+    min_deg: -20.0                 # [estimate]
+    max_deg: 20.0
+    step_energy_j: 0.02            # [estimate]
