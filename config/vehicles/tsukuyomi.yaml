@@ -4,7 +4,8 @@
 # the Zhou/Leonard K-form. How each number was derived is given beside it. The calibration targets:
 #   CG +2 mm forward, ΔV = -0.5 L  ->  u = 0.51 m/s, glide ratio 1.5, drag 2.79 N, lift 4.18 N (Fig. 34);
 #   a +5 mm starboard CG shift while descending turns the vehicle to port (Fig. 42, Conclusion 5).
-#   braking at 2677 m (CG to neutral, +1 L at 10 cc/min) lands softly on a 3000 m seabed (Fig. 36).
+#   braking at 2677 m (CG to neutral, +1 L at 10 cc/min) from a -1 L dive lands softly on a 3000 m
+#   seabed (Fig. 36: the +1 L ramp brings the vehicle to neutral as it arrives).
 # Body frame FRD with the origin at the centre of buoyancy; positions in metres.
 name: tsukuyomi
 description: JAMSTEC 3000 m virtual-mooring glider (estimated coefficients, see comments)
@@ -17,12 +18,9 @@ masses:                            # total 150 kg in air (JAMSTEC press release,
   hull: {mass_kg: 105.0, position_m: [0, 0, 0],
          inertia_kgm2: [2.0, 40.0, 40.0]}   # [estimate] 105 kg spread over a 2.3 m x 0.318 m body: m L^2/12 ~ 46, m r^2 ~ 2
   fixed:
-    # [derived] lead/electronics. Two unknowns of Table 3 are fitted here:
-    #  x: the CB lies 3.2 mm aft of the CG with the battery at neutral (Nakamura's origin is the CG with
-    #     the battery at its start position and x_B is a Table 3 entry). With it the 'CG to neutral'
-    #     brake of Fig. 36, started at 2677 m, lands on a 3000 m seabed as the paper shows;
-    #  z: BG = 8.93 mm so that x_G = +2 mm trims to the glide-ratio-1.5 pitch (-31.7 deg, Fig. 34).
-    - {name: ballast_and_electronics, mass_kg: 20.0, position_m: [-0.101, 0.0, 0.029465]}
+    # [derived] lead/electronics placing the CG under the CB with the battery at neutral (x_B = 0), and
+    # BG = 3.75 mm so that x_G = +2 mm trims to the glide-ratio-1.5 pitch (-31.7 deg, Fig. 34)
+    - {name: ballast_and_electronics, mass_kg: 20.0, position_m: [-0.125, 0.0, -0.0094096]}
   battery: {mass_kg: 25.0, neutral_position_m: [0.1, 0.0, 0.03]}   # [estimate] Li battery pack = moving weight (Sec. I)
 added_mass:                        # [estimate] prolate spheroid a = 1.15, b = 0.159 (Lamb k1 = 0.034, k2 = 0.94, k' = 0.87)
   surge_kg: 6.0                    # k1 * 125 kg displaced by the spheroid, plus wing
