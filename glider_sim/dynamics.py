@@ -369,8 +369,46 @@ def lowest_point_depth(x, P):
 
 
 @njit(cache=True)
+def stable_substep(x, u_in, P):
+    """Largest RK4 substep that keeps the stiffest local mode stable, with margin.
+
+    Explicit RK4 is stable for |λ h| <~ 2.8 on the real and imaginary axes. Rate damping gives
+    λ ≈ (|K_q| V² + 2 K_pp |ω|) / J per axis (Tsukuyomi roll: 194·0.26/5 ≈ 10 /s at 0.51 m/s),
+    translation λ ≈ (2 K_D0 V, |K_β| V, K_L V) / (m + m_f), and near the surface the wave-making
+    damping and the waterplane springs (ω² = ρ g D L / (m + m_f3), ρ g D L³/12 / J_yy) add to it.
+    Returns 2/λ_max (inf when nothing is stiff).
+    """
+    I6, fm = generalized_inertia(u_in, P)
+    u, v, w = x[6], x[7], x[8]
+    V = math.sqrt(u * u + v * v + w * w)
+    V2 = V * V
+    lam = 0.0
+    kq = (P[KQ1], P[KQ2], P[KQ3])
+    kk = (P[KPP], P[KQQ], P[KRR])
+    near_surface = x[2] < 0.5 * P[HULL_L] + P[HULL_D]
+    for a in range(3):
+        c = abs(kq[a]) * V2 + 2.0 * kk[a] * abs(x[9 + a])
+        if near_surface and a < 2:
+            c += P[SURF_ROT_DAMP]
+        lam = max(lam, c / I6[3 + a, 3 + a])
+    lam = max(lam, (2.0 * P[KD0] + abs(P[KD])) * V / I6[0, 0])
+    lam = max(lam, abs(P[KBETA]) * V / I6[1, 1])
+    heave = abs(P[KL]) * V
+    if near_surface:
+        heave += P[SURF_HEAVE_DAMP]
+        rho_g = P[MASS] / P[V0] * P[G]
+        w_heave = math.sqrt(rho_g * P[HULL_D] * P[HULL_L] / I6[2, 2])
+        w_pitch = math.sqrt(rho_g * P[HULL_D] * P[HULL_L] ** 3 / 12.0 / I6[4, 4])
+        lam = max(lam, P[SURF_ROT_DAMP] / I6[4, 4] + w_pitch)
+        lam = max(lam, heave / I6[2, 2] + w_heave)
+    lam = max(lam, heave / I6[2, 2])
+    return 2.0 / lam if lam > 0.0 else np.inf
+
+
+@njit(cache=True)
 def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
-    """Advance by dt with fixed RK4 substeps of at most h_max; hybrid seabed contact.
+    """Advance by dt with RK4 substeps of at most h_max, shortened where the local dynamics are
+    stiff (stable_substep, re-evaluated every substep); hybrid seabed contact.
 
     Contact is a constraint, not a penalty spring, so no contact stiffness enters the integrator:
     touchdown is an inelastic impact that leaves the hull level on the bottom; while resting, the
@@ -380,10 +418,18 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
     Returns the new mode; x is updated in place.
     """
     nsub = max(1, int(math.ceil(dt / h_max - 1e-9)))
-    h = dt / nsub
-    for i in range(nsub):
-        tt = t + i * h
+    h_nom = dt / nsub
+    done = 0.0
+    while dt - done > 1e-9 * dt:
+        left = dt - done
+        h = min(h_nom, left)
+        if left - h < 1e-9 * dt:
+            h = left                                # last substep closes the interval exactly
+        tt = t + done
         if mode == FREE:
+            hs = stable_substep(x, u_in, P)
+            if hs < h:
+                h = left / math.ceil(left / hs)     # equal stable substeps over what is left
             k1 = rhs(tt, x, u_in, P, prof, dz)
             k2 = rhs(tt + 0.5 * h, x + 0.5 * h * k1, u_in, P, prof, dz)
             k3 = rhs(tt + 0.5 * h, x + 0.5 * h * k2, u_in, P, prof, dz)
@@ -391,7 +437,10 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             vz = k1[2]
             x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
-            if lowest_point_depth(x, P) >= seabed:
+            low = lowest_point_depth(x, P)
+            if low >= seabed and k4[2] < 0.0:
+                x[2] -= low - seabed                # rising but pivoting on an end: no penetration
+            elif low >= seabed:
                 info[INFO_TOUCHDOWNS] += 1.0
                 info[INFO_TD_VZ] = vz
                 info[INFO_TD_SPEED] = math.sqrt(k1[0] ** 2 + k1[1] ** 2 + k1[2] ** 2)
@@ -405,6 +454,7 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             info[INFO_NORMAL_N] = max(normal, 0.0)
             if normal <= 0.0:
                 mode = FREE                         # buoyant: lift off from rest
+                done += h
                 continue
             # over-ground horizontal velocity while on the bottom
             cn, ce = water_current(P, prof, dz, x[2])
@@ -413,6 +463,7 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             speed = math.sqrt(vn * vn + vE * vE)
             fh = math.sqrt(fe[0] ** 2 + fe[1] ** 2)
             if speed < 1e-6 and fh <= P[MU_S] * normal:
+                done += h
                 continue                            # static friction holds: nothing moves
             meff = P[MASS] + P[MF1]
             if speed > 1e-6:
@@ -431,4 +482,5 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             cn, ce = water_current(P, prof, dz, x[2])
             for a in range(3):
                 x[6 + a] = R[0, a] * (nvn - cn) + R[1, a] * (nve - ce)
+        done += h
     return mode

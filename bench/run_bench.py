@@ -1,0 +1,52 @@
+"""`make bench`: speed figures measured in one run on this machine, printed as one JSON object.
+
+Engine figures are real-time factors (simulated seconds / wall seconds, best of 3) of the scenario
+runner including the measured-data table it records; the peer is gliderflight's 2-DOF
+DynamicGliderModel.solve over 4 h of Slocum yos, measured in the same run.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from glider_sim.scenario import ScenarioRunner, load_scenario   # noqa: E402
+from glider_sim.vehicle import config_path                      # noqa: E402
+
+
+def engine_rtf(scenario_file: str, repeats: int = 3) -> tuple[float, float]:
+    scenario = load_scenario(config_path(f"scenarios/{scenario_file}"))
+    ScenarioRunner(scenario).run()                 # warm-up: numba compile / cache load
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        runner = ScenarioRunner(scenario).run()
+        best = min(best, time.perf_counter() - start)
+    return runner.sim.t / best, runner.sim.t
+
+
+def main() -> None:
+    from gliderflight_peer import measure_gliderflight_rtf
+    mission_rtf, mission_t = engine_rtf("virtual_mooring_24h.yaml")
+    glide_rtf, glide_t = engine_rtf("glide_4h.yaml")
+    peer = measure_gliderflight_rtf(duration_s=glide_t)
+    out = {
+        "engine_rtf_mission_24h": round(mission_rtf),
+        "engine_mission_simulated_s": mission_t,
+        "engine_rtf_glide_4h": round(glide_rtf),
+        "engine_glide_simulated_s": glide_t,
+        "gliderflight_rtf_glide_4h": round(peer["gliderflight_rtf_glide_4h"]),
+        "gliderflight_version": peer["gliderflight_version"],
+        "ratio_engine_glide_vs_gliderflight": round(glide_rtf / peer["gliderflight_rtf_glide_4h"], 2),
+        "target_engine_rtf": 20000,
+        "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count()},
+    }
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()

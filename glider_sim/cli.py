@@ -1,0 +1,133 @@
+"""`glider-sim` command line: steady, simulate, effects, demo."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+from .config import ConfigError
+
+
+def _steady(args) -> int:
+    from .steady import solve_steady
+    from .vehicle import load_vehicle
+    vehicle = load_vehicle(args.vehicle)
+    battery = args.battery_mm if args.battery_mm is not None else vehicle.battery_mm_for_cg_shift(args.cg_shift_mm)
+    lateral = args.roll_mass_mm
+    if vehicle.roll_mass is None and lateral:
+        kwargs = {"battery_y_mm": lateral}        # no roll mass: the battery moves sideways (Tsukuyomi)
+    else:
+        kwargs = {"roll_mass_mm": lateral}
+    result = solve_steady(vehicle, args.pump_cc, battery, wingtip_deg=args.wingtip_deg,
+                          density=args.density, depth_m=args.depth_m, **kwargs)
+    out = result.as_dict()
+    out.update({"vehicle": vehicle.name, "pump_cc": args.pump_cc, "battery_mm": battery,
+                "cg_shift_mm": battery * vehicle.battery.mass_kg / vehicle.total_mass})
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key, value in out.items():
+            print(f"{key:22s} {value}")
+    return 0
+
+
+def _simulate(args) -> int:
+    from .measured import write_table
+    from .scenario import ScenarioRunner, load_scenario
+    from .vehicle import load_vehicle
+    vehicle = load_vehicle(args.vehicle) if args.vehicle else None
+    scenario = load_scenario(args.scenario, vehicle)
+    if args.seed is not None:
+        scenario.seed = args.seed
+    runner = ScenarioRunner(scenario).run()
+    write_table(args.out, runner.rows, {"vehicle": scenario.vehicle.name, "source": "glider_sim simulate",
+                                        "scenario": args.scenario,
+                                        "origin_lat_deg": scenario.environment.origin_lat_deg,
+                                        "origin_lon_deg": scenario.environment.origin_lon_deg})
+    print(f"wrote {len(runner.rows)} rows, {runner.sim.t:.0f} s simulated, to {args.out}")
+    return 0
+
+
+def _effects(args) -> int:
+    from .effects import REGISTRY, REQUIRED
+    for spec in REGISTRY.values():
+        params = ", ".join(p if d is REQUIRED else f"{p}={d}" for p, d in spec.params.items())
+        print(f"{spec.name}: {{{params}}}\n    {spec.doc}")
+    return 0
+
+
+def summarize(runner, wall_s: float) -> str:
+    sim = runner.sim
+    lines = [f"vehicle {sim.vehicle.name}: {sim.t / 3600:.2f} h simulated in {wall_s:.2f} s "
+             f"({sim.t / max(wall_s, 1e-9):,.0f}x real time)",
+             f"{'t [h]':>7} {'event':<8} {'depth [m]':>9}"]
+    for t, name, depth in runner.events:
+        lines.append(f"{t / 3600:7.2f} {name:<8} {depth:9.1f}")
+    rows = runner.rows
+    lines.append(f"landings: {int(sim.info[0])}, last touchdown descent rate {sim.touchdown_vertical_speed:.3f} m/s")
+    lines.append(f"max depth {max(r['depth_m'] for r in rows):.1f} m; final position "
+                 f"north {rows[-1]['north_m']:.0f} m, east {rows[-1]['east_m']:.0f} m")
+    fixes = sum(1 for r in rows if r.get("lat_deg") is not None)
+    energy = sum(a.energy_j for a in sim.actuators.values())
+    lines.append(f"GPS fixes logged: {fixes}; actuator energy {energy / 3.6e6 * 1000:.1f} Wh")
+    return "\n".join(lines)
+
+
+def _demo(args) -> int:
+    from .measured import write_table
+    from .scenario import ScenarioRunner, load_scenario
+    from .vehicle import config_path
+    path = args.scenario or config_path("scenarios/virtual_mooring_24h.yaml")
+    scenario = load_scenario(path)
+    start = time.perf_counter()
+    runner = ScenarioRunner(scenario).run()
+    wall = time.perf_counter() - start
+    print(summarize(runner, wall))
+    if args.out:
+        write_table(args.out, runner.rows, {"vehicle": scenario.vehicle.name, "scenario": str(path)})
+        print(f"table written to {args.out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="glider-sim", description="Underwater glider simulator")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("steady", help="solve the steady glide or spiral directly")
+    p.add_argument("--vehicle", required=True)
+    p.add_argument("--pump-cc", type=float, required=True, help="displacement vs neutral, + = buoyant")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--battery-mm", type=float, help="battery offset from neutral, + = forward")
+    g.add_argument("--cg-shift-mm", type=float, help="resulting whole-vehicle CG shift, + = forward")
+    p.add_argument("--roll-mass-mm", type=float, default=0.0, help="roll mass (or lateral battery) + = starboard")
+    p.add_argument("--wingtip-deg", type=float, default=0.0, help="wingtip deflection, + rolls to starboard")
+    p.add_argument("--density", type=float, default=None, help="water density (default: vehicle reference)")
+    p.add_argument("--depth-m", type=float, default=50.0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_steady)
+    p = sub.add_parser("simulate", help="run a scenario and write a measured-data table (CSV)")
+    p.add_argument("--vehicle", help="override the scenario's vehicle")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--seed", type=int)
+    p.set_defaults(func=_simulate)
+    p = sub.add_parser("effects", help="list the effect library")
+    p.set_defaults(func=_effects)
+    p = sub.add_parser("demo", help="run the default virtual-mooring scenario and print a summary")
+    p.add_argument("--scenario")
+    p.add_argument("--out")
+    p.set_defaults(func=_demo)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
