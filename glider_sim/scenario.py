@@ -2,7 +2,8 @@
 
 YAML:
   vehicle: tsukuyomi.yaml          # a path, or a file name under config/vehicles/
-  environment: {...}               # glider_sim.environment keys
+  environment: {...}               # glider_sim.environment keys; density defaults to the vehicle's
+                                   # reference density (the one at which it is ballasted neutral)
   initial: {depth_m, heading_deg, pitch_deg, speed_mps, actuators: {pump: cc, ...}}
   dt_s: 1.0                        # engine step
   output_period_s: 10.0            # table row interval
@@ -66,7 +67,9 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
         name = root.string("vehicle")
         candidate = Path(path).parent / name
         vehicle = load_vehicle(candidate if candidate.exists() else config_path(f"vehicles/{Path(name).name}"))
-    env = Environment.from_config(root.section("environment", required=False))
+    env_data = dict(data.get("environment") or {})
+    env_data.setdefault("density", {"kind": "constant", "value_kgm3": vehicle.reference_density})
+    env = Environment.from_config(Section(env_data, path, "environment"))
     init = root.section("initial", required=False)
     init.unknown_keys({"north_m", "east_m", "depth_m", "heading_deg", "pitch_deg", "roll_deg", "speed_mps",
                        "actuators"})
