@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 
@@ -81,6 +80,7 @@ def _demo(args) -> int:
     from .vehicle import config_path
     path = args.scenario or config_path("scenarios/virtual_mooring_24h.yaml")
     scenario = load_scenario(path)
+    ScenarioRunner(scenario, record=False).sim.step(1.0)     # load/compile the numba kernel first
     start = time.perf_counter()
     runner = ScenarioRunner(scenario).run()
     wall = time.perf_counter() - start
