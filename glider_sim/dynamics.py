@@ -316,6 +316,12 @@ def solve6(A, b):
 @njit(cache=True)
 def rhs(t, x, u_in, P, prof, dz):
     """dx/dt: Zhou 2012 eqs. 2.36-2.41 (momenta) and 2.10-2.14 (kinematics)."""
+    return rhs_split(t, x, u_in, P, prof, dz, np.zeros((6, 6)), np.zeros(6))
+
+
+@njit(cache=True)
+def rhs_split(t, x, u_in, P, prof, dz, B, y_ref):
+    """dx/dt less the stiff linear damping B·([v; ω] − y_ref), which advance() treats implicitly."""
     dx = np.empty(12)
     vel = x[6:9]
     om = x[9:12]
@@ -330,7 +336,11 @@ def rhs(t, x, u_in, P, prof, dz):
     F, T, sub, rho = external_loads(t, x, u_in, P, prof, dz)
     dP = cross(Pm, om) + F                        # eq. 2.36
     dL = cross(Lm, om) + cross(Pm, vel) + T       # eq. 2.39 (P x v carries the Munk moment)
-    acc = solve6(I6, np.concatenate((dP, dL)))
+    force = np.concatenate((dP, dL))
+    for a in range(6):
+        for b in range(6):
+            force[a] -= B[a, b] * (x[6 + b] - y_ref[b])
+    acc = solve6(I6, force)
     phi, theta, psi = x[3], x[4], x[5]
     R = rotation(phi, theta, psi)
     cn, ce = water_current(P, prof, dz, max(x[2], 0.0))
@@ -369,46 +379,65 @@ def lowest_point_depth(x, P):
 
 
 @njit(cache=True)
-def stable_substep(x, u_in, P):
-    """Largest RK4 substep that keeps the stiffest local mode stable, with margin.
+def stiff_damping(x, P):
+    """Linear damping B (generalised force = B·[v; ω]) treated implicitly by advance():
+    body-rate damping K_q V² (Zhou Table 2.3) plus the linearised quadratic K|ω| (Nakamura §VI),
+    and while the hull pierces the surface the wave-making heave and roll/pitch damping.
+    These are the stiff modes: Tsukuyomi's roll damping decays at ~10-22 /s (K'p = -0.05)."""
+    B = np.zeros((6, 6))
+    V2 = x[6] * x[6] + x[7] * x[7] + x[8] * x[8]
+    emerged = emerged_slices(P, x[2], x[4]).sum()
+    sub = 1.0 - emerged
+    B[3, 3] = P[KQ1] * V2 * sub - P[KPP] * abs(x[9])
+    B[4, 4] = P[KQ2] * V2 * sub - P[KQQ] * abs(x[10])
+    B[5, 5] = P[KQ3] * V2 * sub - P[KRR] * abs(x[11])
+    if emerged > 0.0:
+        ws = min(1.0, emerged / 0.02)
+        R = rotation(x[3], x[4], x[5])
+        for a in range(3):
+            for b in range(3):
+                B[a, b] -= ws * P[SURF_HEAVE_DAMP] * R[2, a] * R[2, b]
+        B[3, 3] -= ws * P[SURF_ROT_DAMP]
+        B[4, 4] -= ws * P[SURF_ROT_DAMP]
+    return B
 
-    Explicit RK4 is stable for |λ h| <~ 2.8 on the real and imaginary axes. Rate damping gives
-    λ ≈ (|K_q| V² + 2 K_pp |ω|) / J per axis (Tsukuyomi roll: 194·0.26/5 ≈ 10 /s at 0.51 m/s),
-    translation λ ≈ (2 K_D0 V, |K_β| V, K_L V) / (m + m_f), and near the surface the wave-making
-    damping and the waterplane springs (ω² = ρ g D L / (m + m_f3), ρ g D L³/12 / J_yy) add to it.
-    Returns 2/λ_max (inf when nothing is stiff).
-    """
+
+@njit(cache=True)
+def implicit_correction(x, y0, u_in, P, B, h):
+    """y1 = y0 + (I − hA)⁻¹ (y_pred − y0), A = I6⁻¹B: L-stable filtering of the stiff damping
+    (amplification 1/(1 − hλ)); an equilibrium of the full model stays exactly in place."""
     I6, fm = generalized_inertia(u_in, P)
-    u, v, w = x[6], x[7], x[8]
-    V = math.sqrt(u * u + v * v + w * w)
-    V2 = V * V
-    lam = 0.0
-    kq = (P[KQ1], P[KQ2], P[KQ3])
-    kk = (P[KPP], P[KQQ], P[KRR])
-    near_surface = x[2] < 0.5 * P[HULL_L] + P[HULL_D]
-    for a in range(3):
-        c = abs(kq[a]) * V2 + 2.0 * kk[a] * abs(x[9 + a])
-        if near_surface and a < 2:
-            c += P[SURF_ROT_DAMP]
-        lam = max(lam, c / I6[3 + a, 3 + a])
-    lam = max(lam, (2.0 * P[KD0] + abs(P[KD])) * V / I6[0, 0])
+    dy = x[6:12] - y0
+    b = np.zeros(6)
+    for a in range(6):
+        for c in range(6):
+            b[a] += I6[a, c] * dy[c]
+    x[6:12] = y0 + solve6(I6 - h * B, b)
+
+
+@njit(cache=True)
+def stable_substep(x, u_in, P):
+    """Largest RK4 substep for the modes left explicit (the damping in stiff_damping is implicit):
+    translational damping 2 K_D0 V, K_β V, K_L V over m + m_f, and near the surface the waterplane
+    heave and pitch springs ω² = ρ g D L/(m + m_f3), ρ g D L³/12/J_yy. RK4 is stable for |λh| <~ 2.8;
+    returns 2/λ_max."""
+    I6, fm = generalized_inertia(u_in, P)
+    V = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
+    lam = (2.0 * P[KD0] + abs(P[KD])) * V / I6[0, 0]
     lam = max(lam, abs(P[KBETA]) * V / I6[1, 1])
-    heave = abs(P[KL]) * V
-    if near_surface:
-        heave += P[SURF_HEAVE_DAMP]
+    lam = max(lam, abs(P[KL]) * V / I6[2, 2])
+    if x[2] < 0.5 * P[HULL_L] + P[HULL_D]:
         rho_g = P[MASS] / P[V0] * P[G]
-        w_heave = math.sqrt(rho_g * P[HULL_D] * P[HULL_L] / I6[2, 2])
-        w_pitch = math.sqrt(rho_g * P[HULL_D] * P[HULL_L] ** 3 / 12.0 / I6[4, 4])
-        lam = max(lam, P[SURF_ROT_DAMP] / I6[4, 4] + w_pitch)
-        lam = max(lam, heave / I6[2, 2] + w_heave)
-    lam = max(lam, heave / I6[2, 2])
+        lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] / I6[2, 2]))
+        lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] ** 3 / 12.0 / I6[4, 4]))
     return 2.0 / lam if lam > 0.0 else np.inf
 
 
 @njit(cache=True)
 def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
-    """Advance by dt with RK4 substeps of at most h_max, shortened where the local dynamics are
-    stiff (stable_substep, re-evaluated every substep); hybrid seabed contact.
+    """Advance by dt with substeps of at most h_max: RK4 on the model less its stiff linear damping,
+    then an implicit correction for that damping (implicit_correction); substeps are shortened if the
+    explicit part needs it (stable_substep). Hybrid seabed contact.
 
     Contact is a constraint, not a penalty spring, so no contact stiffness enters the integrator:
     touchdown is an inelastic impact that leaves the hull level on the bottom; while resting, the
@@ -430,12 +459,17 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             hs = stable_substep(x, u_in, P)
             if hs < h:
                 h = left / math.ceil(left / hs)     # equal stable substeps over what is left
-            k1 = rhs(tt, x, u_in, P, prof, dz)
-            k2 = rhs(tt + 0.5 * h, x + 0.5 * h * k1, u_in, P, prof, dz)
-            k3 = rhs(tt + 0.5 * h, x + 0.5 * h * k2, u_in, P, prof, dz)
-            k4 = rhs(tt + h, x + h * k3, u_in, P, prof, dz)
+            # RK4 on the model less its stiff damping (frozen at the step start), then an implicit
+            # correction of the velocity increment for that damping
+            B = stiff_damping(x, P)
+            y0 = x[6:12].copy()
+            k1 = rhs_split(tt, x, u_in, P, prof, dz, B, y0)
+            k2 = rhs_split(tt + 0.5 * h, x + 0.5 * h * k1, u_in, P, prof, dz, B, y0)
+            k3 = rhs_split(tt + 0.5 * h, x + 0.5 * h * k2, u_in, P, prof, dz, B, y0)
+            k4 = rhs_split(tt + h, x + h * k3, u_in, P, prof, dz, B, y0)
             vz = k1[2]
             x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            implicit_correction(x, y0, u_in, P, B, h)
             seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
             low = lowest_point_depth(x, P)
             if low >= seabed and k4[2] < 0.0:

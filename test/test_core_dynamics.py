@@ -236,9 +236,28 @@ def test_stiff_roll_mode_is_integrated_stably(tsukuyomi):
     sim = Simulator(tsukuyomi)
     sim.reset(depth_m=200.0, roll_deg=5.0, pitch_deg=steady.pitch_deg, speed_mps=steady.speed_mps,
               actuators={"pump": -1000.0, "battery": 12.0})
-    h = dyn.stable_substep(sim.x, sim.u_in, sim.params)
-    assert 0.05 < h < 0.2                                 # 2/λ with λ ≈ 22 /s
+    B = dyn.stiff_damping(sim.x, sim.params)
+    I6, _ = dyn.generalized_inertia(sim.u_in, sim.params)
+    lam = -B[3, 3] / I6[3, 3]
+    assert 15.0 < lam < 30.0                              # ≈ 22 /s: explicit RK4 at 0.5 s has λh ≈ 11
+    assert lam * sim.h_max > 2.8                          # ... far outside RK4's stability limit
     sim.run(300.0)
     assert np.all(np.isfinite(sim.x))
     assert abs(math.degrees(sim.x[3])) < 0.01
     assert sim.state().speed_through_water_mps == pytest.approx(steady.speed_mps, rel=0.01)
+
+
+def test_integrator_keeps_a_steady_spiral_exactly(tsukuyomi):
+    """The implicit damping correction must not move an equilibrium: one engine step from the
+    solved steady spiral (roll 32 deg, stiff roll damping) leaves velocities and attitude unchanged."""
+    from glider_sim.steady import _state
+    st = solve_steady(tsukuyomi, -500.0, 12.0, battery_y_mm=30.0)
+    sim = Simulator(tsukuyomi)
+    sim.reset(depth_m=200.0, actuators={"pump": -500.0, "battery": 12.0, "roll_mass": 30.0})
+    z = np.array([*st.body_velocity_mps, math.radians(st.roll_deg), math.radians(st.pitch_deg),
+                  math.radians(st.turn_rate_deg_s)])
+    sim.x[:] = _state(z, 200.0)
+    x0 = sim.x.copy()
+    sim.step(1.0)
+    assert np.max(np.abs(sim.x[6:12] - x0[6:12])) < 1e-12
+    assert abs(sim.x[3] - x0[3]) < 1e-12 and abs(sim.x[4] - x0[4]) < 1e-12
