@@ -13,17 +13,6 @@ from glider_sim.config import Section
 from glider_sim.environment import Environment
 from glider_sim.simulator import Simulator
 from glider_sim.steady import solve_steady
-from glider_sim.vehicle import config_path, load_vehicle
-
-
-@pytest.fixture(scope="module")
-def zhou():
-    return load_vehicle(config_path("vehicles/slocum_zhou.yaml"))
-
-
-@pytest.fixture(scope="module")
-def tsukuyomi():
-    return load_vehicle(config_path("vehicles/tsukuyomi.yaml"))
 
 
 def environment(**data):

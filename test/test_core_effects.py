@@ -11,19 +11,8 @@ from glider_sim.effects import REGISTRY
 from glider_sim.environment import Environment
 from glider_sim.simulator import Simulator
 from glider_sim.steady import solve_steady
-from glider_sim.vehicle import config_path, load_vehicle
 
 G = 9.81
-
-
-@pytest.fixture(scope="module")
-def zhou():
-    return load_vehicle(config_path("vehicles/slocum_zhou.yaml"))
-
-
-@pytest.fixture(scope="module")
-def tsukuyomi():
-    return load_vehicle(config_path("vehicles/tsukuyomi.yaml"))
 
 
 def level_rest_loads(sim, depth_m, u_in=None):

@@ -8,17 +8,6 @@ import math
 import pytest
 
 from glider_sim.steady import solve_steady
-from glider_sim.vehicle import config_path, load_vehicle
-
-
-@pytest.fixture(scope="module")
-def zhou():
-    return load_vehicle(config_path("vehicles/slocum_zhou.yaml"))
-
-
-@pytest.fixture(scope="module")
-def tsukuyomi():
-    return load_vehicle(config_path("vehicles/tsukuyomi.yaml"))
 
 
 def rel(x, target, tol):
