@@ -66,6 +66,7 @@ class Simulator:
         self._vel_earth = np.zeros(3)
         self._specific_force = np.array([0.0, 0.0, -self.params[dyn.G]])
         self._sensor_t = 0.0
+        self._accel_t = 0.0
         self.surface_zone_m = vehicle.length_m + 2.0
 
     # ---- set-up -------------------------------------------------------------------
@@ -80,6 +81,7 @@ class Simulator:
         self.info[:] = 0.0
         self.t = 0.0
         self._sensor_t = 0.0
+        self._accel_t = 0.0
         for name, value in (actuators or {}).items():
             self.actuators[name].reset(value)
         self._update_inputs()
@@ -162,7 +164,7 @@ class Simulator:
 
     def _specific_force_now(self, R: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Accelerometer reading Rᵀ(a − g e3) from the earth velocity change since the last call."""
-        dt = self.t - getattr(self, "_accel_t", 0.0)
+        dt = self.t - self._accel_t
         if dt > 0:
             acc = (vel - self._vel_earth) / dt
             self._specific_force = R.T @ (acc - np.array([0.0, 0.0, self.params[dyn.G]]))
