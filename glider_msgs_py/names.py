@@ -1,0 +1,45 @@
+"""The graph's vocabulary: topic and service names, QoS profiles and frame ids (REP-103/105).
+
+Earth frame `map` (and `odom`) is ENU, the body frame `base_link` is FLU; the engine works in
+NED/FRD and glider_msgs_py.convert does the conversion.
+"""
+from __future__ import annotations
+
+NAMESPACE = "/glider"
+
+CLOCK = "/clock"
+ODOM = "/glider/odom"
+PRESSURE = "/glider/pressure"
+DEPTH = "/glider/depth"
+IMU = "/glider/imu"
+ALTIMETER = "/glider/altimeter"
+GPS_FIX = "/glider/gps/fix"
+ACTUATORS = "/glider/actuators"              # sensor_msgs/JointState, one joint per actuator node
+POWER = "/glider/power"                      # diagnostic_msgs/DiagnosticArray, per-actuator power and energy
+MISSION_STATE = "/glider/mission/state"      # std_msgs/String
+MISSION_DIAGNOSTICS = "/glider/mission/diagnostics"
+
+# actuator name -> (command topic, joint name, unit of the Float64 command)
+ACTUATOR_TOPICS = {
+    "pump": ("/glider/pump/cmd", "pump_cc", "cm^3, + = more buoyant"),
+    "battery": ("/glider/battery/cmd", "battery_mm", "mm, + = forward"),
+    "wingtip": ("/glider/wingtip/cmd", "wingtip_deg", "deg, + = rolls to starboard"),
+    "roll_mass": ("/glider/roll_mass/cmd", "roll_mass_mm", "mm, + = starboard"),
+}
+
+SRV_START = "/glider/mission/start"
+SRV_ABORT = "/glider/mission/abort"
+SRV_PAUSE_AT_SURFACE = "/glider/mission/pause_at_surface"
+
+FRAME_MAP = "map"
+FRAME_ODOM = "odom"
+FRAME_BASE = "base_link"
+FRAME_PRESSURE = "pressure_sensor"
+FRAME_ALTIMETER = "altimeter"
+FRAME_GPS = "gps"
+
+
+def reliable_qos(depth: int = 100):
+    """Reliable, volatile, keep-last: used for every graph topic so that lockstep never loses a tick."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
