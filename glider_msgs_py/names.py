@@ -16,6 +16,8 @@ ALTIMETER = "/glider/altimeter"
 GPS_FIX = "/glider/gps/fix"
 ACTUATORS = "/glider/actuators"              # sensor_msgs/JointState, one joint per actuator node
 POWER = "/glider/power"                      # diagnostic_msgs/DiagnosticArray, per-actuator power and energy
+STATUS = "/glider/status"                    # diagnostic_msgs/DiagnosticArray: simulation truth (depth, on_seabed, antenna_out)
+TICK_ACK = "/glider/tick_ack"                # std_msgs/Header (frame_id = node name): a controller is done with a tick
 MISSION_STATE = "/glider/mission/state"      # std_msgs/String
 MISSION_DIAGNOSTICS = "/glider/mission/diagnostics"
 

@@ -97,6 +97,75 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
                     seed=int(root.number("seed", 0)), source=str(path))
 
 
+class Schedule:
+    """The scenario's step logic, independent of how the vehicle is run (engine or ROS graph).
+
+    Feed it the vehicle's situation after every step with `update`; it returns the steps that fire.
+    """
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.queue = [step for _ in range(scenario.cycles) for step in scenario.steps]
+        self.index = 0
+        self.last_fire = 0.0
+        self.seabed_since: float | None = None
+        self.surface_since: float | None = None
+        self.finished = False
+
+    def _held(self, since: float | None, t: float) -> float:
+        return -1.0 if since is None else t - since
+
+    def _met(self, when: dict[str, float], t: float, depth: float) -> bool:
+        checks = {"t_s": lambda v: t >= v - 1e-9,
+                  "after_s": lambda v: t - self.last_fire >= v - 1e-9,
+                  "depth_gt_m": lambda v: depth >= v,
+                  "depth_lt_m": lambda v: depth <= v,
+                  "on_seabed_for_s": lambda v: self._held(self.seabed_since, t) >= v - 1e-9,
+                  "at_surface_for_s": lambda v: self._held(self.surface_since, t) >= v - 1e-9}
+        return all(checks[k](v) for k, v in when.items())
+
+    @property
+    def waiting_for(self) -> dict[str, float]:
+        return self.queue[self.index].when if self.index < len(self.queue) else self.scenario.end
+
+    def update(self, t: float, depth: float, on_seabed: bool, antenna_out: bool) -> list[Step]:
+        """Advance the hold timers and return the steps whose conditions are met now."""
+        self.seabed_since = (self.seabed_since if self.seabed_since is not None else t) if on_seabed else None
+        self.surface_since = (self.surface_since if self.surface_since is not None else t) if antenna_out else None
+        fired = []
+        while not self.finished and self._met(self.waiting_for, t, depth):
+            if self.index == len(self.queue):
+                self.finished = True                    # the end condition is met
+                break
+            fired.append(self.queue[self.index])
+            self.index += 1
+            self.last_fire = t
+            if self.index == len(self.queue) and not self.scenario.end:
+                self.finished = True
+        if t >= self.scenario.duration_s - 1e-9:
+            self.finished = True
+        return fired
+
+    def stride(self, t: float, resting_idle: bool, dt: float) -> float:
+        """Step length: long strides on the seabed with idle actuators, never past a timed condition."""
+        if not resting_idle:
+            return dt
+        stride = REST_STRIDE_S
+        for key, value in self.waiting_for.items():
+            if key == "t_s":
+                stride = min(stride, value - t)
+            elif key == "after_s":
+                stride = min(stride, self.last_fire + value - t)
+            elif key == "on_seabed_for_s" and self.seabed_since is not None:
+                stride = min(stride, self.seabed_since + value - t)
+        return max(stride, dt)
+
+
+def antenna_out(sim: Simulator) -> bool:
+    """GPS/Iridium antenna tip above the water."""
+    return sim.x[2] < sim.vehicle.length_m and sim.state().antenna_depth_m < 0.0
+
+
 class ScenarioRunner:
     """Runs a scenario on the engine and keeps the measured-data table rows and the event log."""
 
@@ -105,77 +174,31 @@ class ScenarioRunner:
         self.sim = Simulator(scenario.vehicle, scenario.environment, seed=scenario.seed)
         init = dict(scenario.initial)
         self.sim.reset(actuators=init.pop("actuators", {}), **init)
+        self.schedule = Schedule(scenario)
         self.record = record
         self.rows: list[dict] = []
         self.events: list[tuple[float, str, float]] = []    # (time, step name, depth)
-        self._last_fire = 0.0
-        self._seabed_since: float | None = None
-        self._surface_since: float | None = None
-        self._next_row = 0.0
 
-    def _held(self, since: float | None) -> float:
-        return -1.0 if since is None else self.sim.t - since
-
-    def _met(self, when: dict[str, float]) -> bool:
-        sim, depth = self.sim, self.sim.x[2]
-        checks = {"t_s": lambda v: sim.t >= v - 1e-9,
-                  "after_s": lambda v: sim.t - self._last_fire >= v - 1e-9,
-                  "depth_gt_m": lambda v: depth >= v,
-                  "depth_lt_m": lambda v: depth <= v,
-                  "on_seabed_for_s": lambda v: self._held(self._seabed_since) >= v - 1e-9,
-                  "at_surface_for_s": lambda v: self._held(self._surface_since) >= v - 1e-9}
-        return all(checks[k](v) for k, v in when.items())
-
-    def _stride(self, when: dict[str, float]) -> float:
-        """Step length: long strides on the seabed with idle actuators, never past a timed condition."""
+    def _fire(self) -> None:
         sim = self.sim
-        if not (sim.on_seabed and sim.actuators_idle):
-            return self.scenario.dt_s
-        stride = REST_STRIDE_S
-        for key, value in when.items():
-            if key == "t_s":
-                stride = min(stride, value - sim.t)
-            elif key == "after_s":
-                stride = min(stride, self._last_fire + value - sim.t)
-            elif key == "on_seabed_for_s" and self._seabed_since is not None:
-                stride = min(stride, self._seabed_since + value - sim.t)
-        return max(stride, self.scenario.dt_s)
-
-    def _advance(self, stride: float) -> None:
-        sim = self.sim
-        sim.step(stride)
-        if sim.on_seabed:
-            self._seabed_since = sim.t if self._seabed_since is None else self._seabed_since
-        else:
-            self._seabed_since = None
-        if self.record and sim.t >= self._next_row - 1e-9:
-            self.rows.append(self.row())
-            self._next_row = sim.t + self.scenario.output_period_s
-        antenna_out = sim.x[2] < sim.vehicle.length_m and sim.state().antenna_depth_m < 0.0
-        if antenna_out:
-            self._surface_since = sim.t if self._surface_since is None else self._surface_since
-        else:
-            self._surface_since = None
+        for step in self.schedule.update(sim.t, float(sim.x[2]), sim.on_seabed, antenna_out(sim)):
+            for name, value in step.set.items():
+                sim.command(name, value)
+            self.events.append((sim.t, step.name, float(sim.x[2])))
 
     def run(self) -> "ScenarioRunner":
-        sc, sim = self.scenario, self.sim
+        sc, sim, schedule = self.scenario, self.sim, self.schedule
+        next_row = 0.0
+        self._fire()
+        while not schedule.finished:
+            if self.record and sim.t >= next_row - 1e-9:
+                self.rows.append(self.row())
+                next_row = sim.t + sc.output_period_s
+            stride = schedule.stride(sim.t, sim.on_seabed and sim.actuators_idle, sc.dt_s)
+            sim.step(min(stride, sc.duration_s - sim.t))
+            self._fire()
         if self.record:
             self.rows.append(self.row())
-            self._next_row = sc.output_period_s
-        queue = [step for _ in range(sc.cycles) for step in sc.steps]
-        for step in queue + [None]:
-            when = step.when if step else sc.end
-            if step is None and not when:
-                break
-            while not self._met(when):
-                if sim.t >= sc.duration_s - 1e-9:
-                    return self
-                self._advance(min(self._stride(when), sc.duration_s - sim.t))
-            self._last_fire = sim.t
-            if step is not None:
-                for name, value in step.set.items():
-                    sim.command(name, value)
-                self.events.append((sim.t, step.name, float(sim.x[2])))
         return self
 
     def row(self) -> dict:

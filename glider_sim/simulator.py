@@ -59,6 +59,7 @@ class Simulator:
         self.lateral_battery = vehicle.roll_mass is None   # 'roll_mass' actuator moves the battery sideways
         self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip") if k in self.actuators]
         self.u_in = np.zeros(5)
+        self.external: dict[str, float] | None = None   # actuator positions supplied from outside
         self.info = np.zeros(dyn.NINFO)
         self.t = 0.0
         self.x = np.zeros(12)
@@ -92,17 +93,27 @@ class Simulator:
         return self.actuators[name].command(value)
 
     # ---- stepping -------------------------------------------------------------------
+    def set_external_actuators(self, actual: dict[str, float]) -> None:
+        """Drive the dynamics with true actuator positions from outside (e.g. the ROS actuator
+        nodes) instead of the internal emulators; effects' reported-to-true offsets still apply."""
+        self.external = dict(actual)
+        self._update_inputs()
+
     def _update_inputs(self) -> None:
-        a, u = self.actuators, self.u_in
-        if "pump" in a:
-            u[0] = (a["pump"].actual + self.offsets["pump_cc"]) * 1e-6
-        if "battery" in a:
-            u[1] = (a["battery"].actual + self.offsets["battery_mm"]) * 1e-3
-        if "roll_mass" in a:
-            lateral = a["roll_mass"].actual * 1e-3
+        if self.external is None:
+            actual = {name: act.actual for name, act in self.actuators.items()}
+        else:
+            actual = self.external
+        u = self.u_in
+        if "pump" in actual:
+            u[0] = (actual["pump"] + self.offsets["pump_cc"]) * 1e-6
+        if "battery" in actual:
+            u[1] = (actual["battery"] + self.offsets["battery_mm"]) * 1e-3
+        if "roll_mass" in actual:
+            lateral = actual["roll_mass"] * 1e-3
             u[2], u[3] = (lateral, 0.0) if self.lateral_battery else (0.0, lateral)
-        if "wingtip" in a:
-            u[4] = math.radians(a["wingtip"].actual)
+        if "wingtip" in actual:
+            u[4] = math.radians(actual["wingtip"])
 
     def _earth_velocity(self) -> np.ndarray:
         R = dyn.rotation(self.x[3], self.x[4], self.x[5])
@@ -116,10 +127,11 @@ class Simulator:
     def step(self, dt: float) -> None:
         """Advance the simulation by dt seconds."""
         depth = self.x[2]
-        pressure = self.env.pressure_pa(depth if depth > 0.0 else 0.0)
-        for act in self._order:
-            act.step(dt, depth, pressure)
-        self._update_inputs()
+        if self.external is None:
+            pressure = self.env.pressure_pa(depth if depth > 0.0 else 0.0)
+            for act in self._order:
+                act.step(dt, depth, pressure)
+            self._update_inputs()
         h = self.h_surface if depth < self.surface_zone_m else self.h_max
         self.mode = dyn.advance(self.x, self.mode, self.t, dt, h, self.u_in, self.params, self.prof,
                                 self.dz, self.sb_n, self.sb_e, self.sb_d, self.info)
