@@ -91,6 +91,24 @@ def _demo(args) -> int:
     return 0
 
 
+def _launch(args) -> int:
+    from .launcher import launch
+    result = launch(args.config, args.out, single_process=args.single_process, timeout_s=args.timeout)
+    from glider_msgs_py.bag import bag_topics, read_bag
+    messages = read_bag(args.out)
+    topics = bag_topics(args.out)
+    sim_s = max((m[2] for m in messages), default=0) / 1e9
+    print(f"graph ran {sim_s:.0f} s of sim time in {result['wall_s']:.1f} s wall "
+          f"({sim_s / max(result['wall_s'], 1e-9):.0f}x real time); exit codes {result['exit_codes']}")
+    print(f"bag {args.out}: {len(messages)} messages on {len(topics)} topics (logs in {result['logs']})")
+    return 0 if all(code == 0 for code in result["exit_codes"].values()) else 1
+
+
+def _replay(args) -> int:
+    from .launcher import replay
+    return replay(args.bag, args.rate)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="glider-sim", description="Underwater glider simulator")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -114,6 +132,16 @@ def main(argv=None) -> int:
     p.set_defaults(func=_simulate)
     p = sub.add_parser("effects", help="list the effect library")
     p.set_defaults(func=_effects)
+    p = sub.add_parser("launch", help="run the ROS 2 node graph and record a bag")
+    p.add_argument("--config", required=True, help="ROS 2 params YAML (config/ros/graph.params.yaml)")
+    p.add_argument("--out", required=True, help="bag directory to create")
+    p.add_argument("--single-process", action="store_true")
+    p.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
+    p.set_defaults(func=_launch)
+    p = sub.add_parser("replay", help="replay a recorded bag onto the topics")
+    p.add_argument("bag")
+    p.add_argument("--rate", type=float, default=1.0, help="playback rate; 0 = as fast as possible")
+    p.set_defaults(func=_replay)
     p = sub.add_parser("demo", help="run the default virtual-mooring scenario and print a summary")
     p.add_argument("--scenario")
     p.add_argument("--out")

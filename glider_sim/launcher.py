@@ -1,0 +1,118 @@
+"""`glider-sim launch` and `glider-sim replay` for pip installs (no ros2 launch there).
+
+Starts every node of the graph as its own process (or all in one process), waits until the
+schedule is finished, then stops the nodes with SIGINT, the recorder last, so the bag is complete.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+from .config import ConfigError, load_yaml
+
+STOP_TIMEOUT_S = 15.0
+
+
+def ros_env(extra: dict | None = None) -> dict:
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    env.update(extra or {})
+    return env
+
+
+def scenario_from_params(params_file: str | Path) -> Path:
+    """The scenario named under /** in a params file, resolved against that file's folder."""
+    data = load_yaml(params_file)
+    try:
+        value = data["/**"]["ros__parameters"]["scenario"]
+    except (KeyError, TypeError):
+        raise ConfigError(params_file, "/**.ros__parameters.scenario", "is missing") from None
+    if not isinstance(value, str):
+        raise ConfigError(params_file, "/**.ros__parameters.scenario", f"must be a path, got {value!r}")
+    path = Path(value)
+    return path if path.is_absolute() else (Path(params_file).resolve().parent / path).resolve()
+
+
+def _node(module: str, params_file: Path, overrides: dict, *args: str) -> list[str]:
+    cmd = [sys.executable, "-m", module, *args, "--ros-args", "--params-file", str(params_file)]
+    for key, value in overrides.items():
+        cmd += ["-p", f"{key}:={value}"]
+    return cmd
+
+
+def _stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            return proc.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait()
+    return proc.returncode
+
+
+def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = False,
+           timeout_s: float | None = None, env: dict | None = None, log_dir: str | Path | None = None) -> dict:
+    """Run the graph until the schedule finishes; returns timing and exit codes."""
+    from .scenario import load_scenario
+    params_file = Path(params_file).resolve()
+    scenario_path = scenario_from_params(params_file)
+    scenario = load_scenario(scenario_path)
+    actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.raw.get("actuators", {})]
+    overrides = {"scenario": str(scenario_path)}
+    out_dir = Path(out_dir).resolve()
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise ConfigError(out_dir, "--out", "bag directory exists and is not empty")
+    env = ros_env(env)
+    log_dir = Path(log_dir) if log_dir else out_dir.parent / (out_dir.name + "_logs")
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs: dict[str, subprocess.Popen] = {}
+
+    def start(name, cmd):
+        log = open(log_dir / f"{name}.log", "w")
+        procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+    t0 = time.perf_counter()
+    try:
+        if single_process:
+            start("graph", _node("glider_sim.nodes.single_process", params_file,
+                                 {**overrides, "output": str(out_dir)}, "--record",
+                                 *[f"--{a}" for a in actuators]))
+            main = procs["graph"]
+        else:
+            start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
+                                         {**overrides, "output": str(out_dir)}))
+            for a in actuators:
+                start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, overrides, a))
+            start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, overrides))
+            start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, overrides))
+            main = procs["schedule_node"]
+        while main.poll() is None:
+            if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
+                break
+            dead = [n for n, p in procs.items() if p.poll() not in (None, 0)]
+            if dead:
+                break
+            time.sleep(0.05)
+        wall = time.perf_counter() - t0
+    finally:
+        order = [n for n in procs if n != "recorder_node"] + (["recorder_node"] if "recorder_node" in procs else [])
+        codes = {name: _stop(procs[name]) for name in order}
+    return {"wall_s": wall, "exit_codes": codes, "bag": str(out_dir), "logs": str(log_dir),
+            "scenario": str(scenario_path)}
+
+
+def replay(bag: str | Path, rate: float = 1.0, env: dict | None = None) -> int:
+    cmd = [sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args", "-p", f"bag:={Path(bag).resolve()}",
+           "-p", f"rate:={float(rate)}"]
+    return subprocess.call(cmd, env=ros_env(env))
+
+
+__all__ = ["launch", "replay", "scenario_from_params"]

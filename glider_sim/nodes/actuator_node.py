@@ -1,0 +1,108 @@
+"""pump_node, battery_node, wingtip_node, roll_mass_node: the engine's actuator emulators on topics.
+
+Each subscribes to its Float64 command topic and to /clock; on every clock tick it steps its emulator
+to the new time (using the latest depth and pressure) and publishes its JointState (position as the
+vehicle reports it, velocity, effort) on /glider/actuators and its power on /glider/power.
+Out-of-range commands are clamped with a warning; NaN/inf commands are rejected and the last good
+command is kept. The wingtip also publishes its true deflection as joint `wingtip_actual_deg`
+(open-loop step counting can differ from it).
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64
+
+from glider_msgs_py import convert, names
+from glider_sim.nodes.common import SIM_TIME, run_nodes, scenario_parameter
+
+POWER_PERIOD_S = 10.0
+
+
+class ActuatorNode(Node):
+    def __init__(self, actuator: str):
+        super().__init__(f"{actuator}_node", parameter_overrides=SIM_TIME)
+        from glider_sim.actuators import actuators_from_config
+        from glider_sim.effects import EffectTargets, apply_effects, parse_effects
+        scenario = scenario_parameter(self)
+        vehicle = scenario.vehicle
+        acts = actuators_from_config(vehicle.actuator_section())
+        if actuator not in acts:
+            raise ValueError(f"vehicle {vehicle.source} has no '{actuator}' actuator")
+        self.act = acts[actuator]
+        effects = {k: v for k, v in parse_effects(vehicle.effects_section()).items() if k == "wingtip_missed_steps"}
+        apply_effects(effects, EffectTargets(vehicle.param_vector(), None, acts))
+        self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
+        self.name = actuator
+        cmd_topic, self.joint, unit = names.ACTUATOR_TOPICS[actuator]
+        self.piston_area = getattr(self.act, "piston_area_m2", 0.0)
+        qos = names.reliable_qos()
+        self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, qos)
+        self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, qos)
+        self.create_subscription(Float64, cmd_topic, self._on_command, qos)
+        self.create_subscription(Clock, names.CLOCK, self._on_clock, qos)
+        if actuator == "pump":                      # only the pump's rates depend on depth and pressure
+            self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
+            self.create_subscription(FluidPressure, names.PRESSURE, self._on_pressure, qos)
+        self.depth = 0.0
+        self.pressure = 0.0
+        self.t = None
+        self.last_power = None
+        self.next_power_t = 0.0
+        self.get_logger().info(f"{actuator}: command {cmd_topic} [{unit}]")
+
+    def _on_command(self, msg: Float64) -> None:
+        try:
+            accepted = self.act.command(msg.data)
+        except (ValueError, TypeError) as exc:
+            self.get_logger().warning(f"rejected command {msg.data!r}: {exc}; keeping {self.act.target}")
+            return
+        if self.act.last_command_clamped:
+            self.get_logger().warning(f"command {msg.data} out of range: clamped to {accepted}")
+
+    def _on_depth(self, msg: Float64) -> None:
+        if math.isfinite(msg.data):
+            self.depth = msg.data
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        sea = convert.sea_pressure_dbar(msg) * 1e4
+        if math.isfinite(sea):
+            self.pressure = max(sea, 0.0)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t = convert.from_stamp(msg.clock)
+        if self.t is not None and t > self.t:
+            self.act.step(t - self.t, self.depth, self.pressure)
+        self.t = t if self.t is None else max(self.t, t)
+        joints = [self.joint]
+        positions = [self.act.position]
+        velocities = [self.act.velocity]
+        efforts = [self.pressure * self.piston_area if self.name == "pump" else 0.0]   # hydraulic load [N]
+        if self.name == "wingtip":
+            joints.append("wingtip_actual_deg")
+            positions.append(self.act.actual)
+            velocities.append(self.act.velocity)
+            efforts.append(0.0)
+        self.joint_pub.publish(convert.joint_state(joints, positions, velocities, efforts, t))
+        if self.act.power_w != self.last_power or t >= self.next_power_t:   # on change, else every 10 s
+            self.power_pub.publish(convert.power_status(self.name, self.act.power_w, self.act.energy_j, t))
+            self.last_power = self.act.power_w
+            self.next_power_t = t + POWER_PERIOD_S
+
+
+def _main(actuator: str):
+    return lambda argv=None: run_nodes([lambda: ActuatorNode(actuator)], argv)
+
+
+pump_main = _main("pump")
+battery_main = _main("battery")
+wingtip_main = _main("wingtip")
+roll_mass_main = _main("roll_mass")
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump")(sys.argv))

@@ -1,0 +1,70 @@
+"""schedule_node: drives the actuators from a scenario's step list over topics.
+
+It runs the same glider_sim.scenario.Schedule as the in-process runner. On every /glider/status
+tick it fires the steps whose conditions are met, publishes their commands, and then acknowledges
+the tick on /glider/tick_ack (it is a lockstep controller of dynamics_node). When the schedule is
+finished it publishes 'finished' on /glider/mission/state and exits.
+"""
+from __future__ import annotations
+
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from std_msgs.msg import Float64, Header, String
+
+from glider_msgs_py import convert, names
+from glider_sim.nodes.common import SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.scenario import Schedule
+
+
+def status_values(msg: DiagnosticArray) -> dict[str, str]:
+    for status in msg.status:
+        if status.name == "glider/dynamics":
+            return {kv.key: kv.value for kv in status.values}
+    return {}
+
+
+class ScheduleNode(Node):
+    def __init__(self):
+        super().__init__("schedule_node", parameter_overrides=SIM_TIME)
+        self.scenario = scenario_parameter(self)
+        self.schedule = Schedule(self.scenario)
+        qos = names.reliable_qos()
+        self.cmd = {name: self.create_publisher(Float64, topic, qos)
+                    for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, qos)
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, qos)
+        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
+        self.done = False
+        self.finish_at = None
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        values = status_values(msg)
+        if not values:
+            return
+        t = convert.from_stamp(msg.header.stamp)
+        try:
+            depth = float(values["depth_m"])
+            on_seabed = values["on_seabed"] == "True"
+            antenna_out = values["antenna_out"] == "True"
+        except (KeyError, ValueError) as exc:
+            self.get_logger().warning(f"ignoring malformed status: {exc}")
+            return
+        for step in self.schedule.update(t, depth, on_seabed, antenna_out):
+            for actuator, value in step.set.items():
+                self.cmd[actuator].publish(Float64(data=float(value)))
+            self.state_pub.publish(convert.mission_state(step.name))
+            self.get_logger().info(f"t = {t:.0f} s: {step.name} at {depth:.1f} m")
+        if self.schedule.finished:
+            self.state_pub.publish(convert.mission_state("finished"))
+            self.done = True
+        self.ack_pub.publish(Header(stamp=msg.header.stamp, frame_id=self.get_name()))
+
+
+def main(argv=None) -> int:
+    return run_nodes([ScheduleNode], argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
