@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 
 
+import yaml
+
 from .config import ConfigError, load_yaml
 
 STOP_TIMEOUT_S = 15.0
@@ -66,13 +68,17 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     scenario_path = scenario_from_params(params_file)
     scenario = load_scenario(scenario_path)
     actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.raw.get("actuators", {})]
-    overrides = {"scenario": str(scenario_path)}
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ConfigError(out_dir, "--out", "bag directory exists and is not empty")
     env = ros_env(env)
     log_dir = Path(log_dir) if log_dir else out_dir.parent / (out_dir.name + "_logs")
     log_dir.mkdir(parents=True, exist_ok=True)
+    params = load_yaml(params_file)                  # a resolved copy: the scenario as an absolute path
+    params["/**"]["ros__parameters"]["scenario"] = str(scenario_path)
+    params_file = log_dir / "params.yaml"
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
+    overrides: dict = {}
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name, cmd):
