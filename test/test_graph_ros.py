@@ -36,12 +36,12 @@ class RosClient:
 
     def __init__(self, domain: int):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
         self.node = rclpy.create_node("test_client", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor = EventsExecutor(context=self.ctx)
         self.executor.add_node(self.node)
 
     def spin(self, seconds: float, until=None):
@@ -89,11 +89,11 @@ def test_ros2_run_layout_is_installed():
 def test_installed_executable_starts_a_node(tmp_path):
     """lib/glider_sim/pump_node runs (with the venv's python3 first on PATH, as after activation)."""
     exe = Path(sys.prefix) / "lib/glider_sim/pump_node"
-    env = ros_env(71)
+    env = ros_env(41)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env["PATH"]
     proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"scenario:={YO}"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    client = RosClient(71)
+    client = RosClient(41)
     try:
         assert client.spin(30, until=lambda: client.node.count_subscribers("/glider/pump/cmd") > 0)
     finally:
@@ -108,7 +108,7 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
     from glider_msgs_py import convert, names
-    domain = 72
+    domain = 42
     proc = subprocess.Popen([sys.executable, "-m", "glider_sim.nodes.actuator_node", "pump", "--ros-args",
                              "-p", f"scenario:={YO}"], env=ros_env(domain), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
@@ -160,10 +160,107 @@ def test_wrongly_typed_params_yaml_is_refused_naming_parameter_and_file(tmp_path
     bad.write_text(bad.read_text().replace("real_time_factor: 0.0", "real_time_factor: fast"))
     proc = subprocess.run([sys.executable, "-m", "glider_sim.nodes.dynamics_node", "--ros-args",
                            "--params-file", str(bad), "-p", f"scenario:={YO}"],
-                          env=ros_env(73), capture_output=True, text=True, timeout=60)
+                          env=ros_env(43), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "real_time_factor" in proc.stderr and "graph.params.yaml" in proc.stderr
     bad.write_text(params_file(tmp_path).read_text().replace(str(YO), str(tmp_path / "missing.yaml")))
     proc = subprocess.run([sys.executable, "-m", "glider_sim.nodes.schedule_node", "--ros-args",
-                           "--params-file", str(bad)], env=ros_env(73), capture_output=True, text=True, timeout=60)
+                           "--params-file", str(bad)], env=ros_env(43), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "missing.yaml" in proc.stderr
+
+
+# ---------------------------------------------------------------- lockstep runs through the graph
+def engine_trajectory(scenario_path=YO) -> dict:
+    """The same scenario on the in-process engine, sampled every step: t -> (depth, pitch)."""
+    from glider_sim.scenario import ScenarioRunner, load_scenario
+    runner = ScenarioRunner(load_scenario(scenario_path), record=False)
+    sim = runner.sim
+    runner._fire()
+    out = {0: (float(sim.x[2]), float(sim.x[4]))}
+    while not runner.schedule.finished:
+        sim.step(1.0)
+        runner._fire()
+        out[round(sim.t)] = (float(sim.x[2]), float(sim.x[4]))
+    return out
+
+
+def run_graph(tmp_path, domain, single_process):
+    from glider_sim.launcher import launch
+    out = tmp_path / "bag"
+    result = launch(params_file(tmp_path), out, single_process=single_process, timeout_s=240,
+                    env={"ROS_DOMAIN_ID": str(domain)})
+    assert all(code == 0 for code in result["exit_codes"].values()), result
+    return out
+
+
+@pytest.fixture(scope="module")
+def multi_process_bag(tmp_path_factory):
+    return run_graph(tmp_path_factory.mktemp("multi"), 44, single_process=False)
+
+
+def graph_trajectory(bag) -> dict:
+    from glider_msgs_py import convert
+    from glider_msgs_py.bag import decode_bag
+    out = {}
+    for topic, _, _, msg in decode_bag(bag):
+        if topic == "/glider/odom":
+            s = convert.state_from_odometry(msg)
+            out[round(convert.from_stamp(msg.header.stamp))] = (s["depth_m"], s["pitch_rad"])
+    return out
+
+
+def assert_matches_engine(bag):
+    engine, graph = engine_trajectory(), graph_trajectory(bag)
+    assert set(engine) <= set(graph)                      # every engine tick is in the bag: lockstep
+    max_depth = max(d for d, _ in engine.values())
+    assert max_depth > 60.0
+    for t, (depth, pitch) in engine.items():
+        assert abs(graph[t][0] - depth) <= 0.01 * max_depth, t
+        assert abs(math.degrees(graph[t][1] - pitch)) <= 2.0, t
+
+
+def test_multi_process_graph_bag_decodes_and_matches_engine(multi_process_bag):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from glider_msgs_py.bag import read_metadata
+    counts = {}
+    with open(next(multi_process_bag.glob("*.mcap")), "rb") as fh:
+        for schema, channel, message, decoded in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    for topic in ("/clock", "/glider/odom", "/glider/imu", "/glider/depth", "/glider/pressure", "/glider/altimeter",
+                  "/glider/actuators", "/glider/power", "/glider/status", "/glider/pump/cmd", "/glider/battery/cmd",
+                  "/glider/mission/state"):
+        assert counts.get(topic, 0) > 0, topic
+    meta = read_metadata(multi_process_bag)
+    assert meta["message_count"] == sum(counts.values())           # SIGINT left a complete bag
+    assert_matches_engine(multi_process_bag)
+
+
+def test_single_process_graph_matches_engine(tmp_path):
+    assert_matches_engine(run_graph(tmp_path, 45, single_process=True))
+
+
+def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
+    from std_msgs.msg import Float64
+    from sensor_msgs.msg import Imu
+    from glider_msgs_py import names
+    from glider_msgs_py.bag import decode_bag
+    recorded = [(m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)
+                for topic, _, _, m in decode_bag(multi_process_bag) if topic == "/glider/imu"]
+    depths = [m.data for topic, _, _, m in decode_bag(multi_process_bag) if topic == "/glider/depth"]
+    domain = 46
+    client = RosClient(domain)
+    got_imu, got_depth = [], []
+    qos = names.reliable_qos(depth=1000)
+    client.node.create_subscription(Imu, names.IMU, lambda m: got_imu.append(
+        (m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)), qos)
+    client.node.create_subscription(Float64, names.DEPTH, lambda m: got_depth.append(m.data), qos)
+    proc = subprocess.Popen([sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
+                             "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0"], env=ros_env(domain))
+    try:
+        client.spin(120, until=lambda: len(got_imu) >= len(recorded) and len(got_depth) >= len(depths))
+    finally:
+        stop(proc)
+        client.close()
+    assert got_imu == recorded
+    assert got_depth == depths

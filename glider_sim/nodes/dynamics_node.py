@@ -109,7 +109,8 @@ class DynamicsNode(Node):
         self.wait_since = time.monotonic()
 
     def _recorder_ready(self) -> bool:
-        for topic in RECORDED_TOPICS:
+        commands = [names.ACTUATOR_TOPICS[a][0] for a in self.expected]
+        for topic in RECORDED_TOPICS + tuple(commands):
             infos = self.get_subscriptions_info_by_topic(topic)
             if not any(info.node_name == "recorder_node" for info in infos):
                 return False

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64, Header, String
 
@@ -36,10 +37,31 @@ class ScheduleNode(Node):
         self.state_pub = self.create_publisher(String, names.MISSION_STATE, qos)
         self.ack_pub = self.create_publisher(Header, names.TICK_ACK, qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
+        self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.raw.get("actuators", {})]
+        self.pending: DiagnosticArray | None = None
+        self.ready = False
+        self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.done = False
-        self.finish_at = None
+
+    def _check_ready(self) -> None:
+        """No tick is answered before every command topic reaches its actuator node."""
+        if not self.ready and all(self._matched(a) for a in self.actuators):
+            self.ready = True
+        if self.ready and self.pending is not None:
+            msg, self.pending = self.pending, None
+            self._on_status(msg)
+
+    def _matched(self, actuator: str) -> bool:
+        """The actuator node subscribes to the command topic and our publisher has matched every
+        subscription the graph lists for it (the recorder's included)."""
+        infos = self.get_subscriptions_info_by_topic(names.ACTUATOR_TOPICS[actuator][0])
+        return (any(i.node_name == f"{actuator}_node" for i in infos)
+                and self.cmd[actuator].get_subscription_count() >= len(infos))
 
     def _on_status(self, msg: DiagnosticArray) -> None:
+        if not self.ready:
+            self.pending = msg
+            return
         values = status_values(msg)
         if not values:
             return

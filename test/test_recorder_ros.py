@@ -1,0 +1,336 @@
+"""recorder_node and bag_player over real DDS: the nodes run as subprocesses, the test publishes
+and subscribes with its own rclpy context. Each test has its own ROS_DOMAIN_ID, discovery is
+localhost-only, and every process started here is killed in `finally`."""
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Quaternion  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from glider_msgs_py.bag import BagWriter, bag_topics, decode_bag, read_bag  # noqa: E402
+from glider_msgs_py.names import CLOCK, DEPTH, IMU, reliable_qos  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+NS = 1_000_000_000
+TICK_NS = 100_000_000                     # 0.1 s of sim time per tick
+
+
+def _env(domain):
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def _spawn(module, params, domain, log_path):
+    args = [sys.executable, "-m", module, "--ros-args"]
+    for key, value in params.items():
+        args += ["-p", f"{key}:={value}"]
+    log = open(log_path, "wb")
+    try:
+        return subprocess.Popen(args, cwd=ROOT, env=_env(domain), stdout=log,
+                                stderr=subprocess.STDOUT)
+    finally:
+        log.close()                       # the child keeps its own descriptor
+
+
+def _kill(proc):
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+def _log(path):
+    try:
+        return Path(path).read_text(errors="replace")[-4000:]
+    except OSError:
+        return "<no log>"
+
+
+@contextlib.contextmanager
+def _ros(domain, monkeypatch, name):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node(name, context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _spin_until(executor, cond, timeout, proc=None, log_path=None, what="condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        if proc is not None and proc.poll() is not None and not cond():
+            executor.spin_once(timeout_sec=0.05)     # last deliveries
+            if cond():
+                return
+            pytest.fail(f"{what}: process exited with {proc.returncode}\n{_log(log_path)}")
+        executor.spin_once(timeout_sec=0.02)
+    pytest.fail(f"timed out waiting for {what}\n{_log(log_path) if log_path else ''}")
+
+
+def _clock(t_ns):
+    m = Clock()
+    m.clock.sec, m.clock.nanosec = divmod(t_ns, NS)
+    return m
+
+
+def _imu(t_ns, k):
+    m = Imu()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, NS)
+    m.header.frame_id = "base_link"
+    m.orientation = Quaternion(w=1.0)
+    m.angular_velocity.z = 0.001 * k
+    return m
+
+
+def _depth(k):
+    return 0.5 * k + 0.125                 # exact in binary
+
+
+def _publish_ticks(node, executor, pubs, ticks, with_imu=True):
+    """Sim time advances 0.1 s per tick: /clock first, then the data stamped with it."""
+    clock_pub, depth_pub, imu_pub = pubs
+    for k in range(1, ticks + 1):
+        t = k * TICK_NS
+        clock_pub.publish(_clock(t))
+        time.sleep(0.01)                   # the clock reaches the recorder before the data
+        depth_pub.publish(Float64(data=_depth(k)))
+        if with_imu:
+            imu_pub.publish(_imu(t, k))
+        executor.spin_once(timeout_sec=0.0)
+        time.sleep(0.02)
+    for pub in pubs:
+        assert pub.wait_for_all_acked(Duration(seconds=5))
+
+
+def _make_publishers(node):
+    return (node.create_publisher(Clock, CLOCK, reliable_qos()),
+            node.create_publisher(Float64, DEPTH, reliable_qos()),
+            node.create_publisher(Imu, IMU, reliable_qos()))
+
+
+def _wait_recorder(executor, pubs, proc, log_path, imu=True):
+    clock_pub, depth_pub, imu_pub = pubs
+    # /clock: the recorder's TimeSource subscribes too, so wait for both subscriptions
+    _spin_until(executor, lambda: clock_pub.get_subscription_count() >= 2
+                and depth_pub.get_subscription_count() >= 1
+                and (not imu or imu_pub.get_subscription_count() >= 1),
+                25.0, proc, log_path, "recorder subscriptions")
+
+
+# --------------------------------------------------------------------------- recording
+
+
+def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
+    domain, ticks = 71, 50
+    bag_dir = tmp_path / "rec"
+    log_path = tmp_path / "recorder.log"
+    proc = None
+    with _ros(domain, monkeypatch, "test_pub_sigint") as (node, executor):
+        pubs = _make_publishers(node)
+        try:
+            proc = _spawn("glider_sim.nodes.recorder_node",
+                          {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
+            _wait_recorder(executor, pubs, proc, log_path)
+            _publish_ticks(node, executor, pubs, ticks)
+            time.sleep(0.5)
+            proc.send_signal(signal.SIGINT)
+            rc = proc.wait(timeout=10)
+            assert rc == 0, _log(log_path)
+        finally:
+            _kill(proc)
+
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {e["topic_metadata"]["name"]: e["message_count"] for e in info["topics_with_message_count"]}
+    assert counts == {CLOCK: ticks, DEPTH: ticks, IMU: ticks}, _log(log_path)
+    assert info["message_count"] == 3 * ticks == info["files"][0]["message_count"]
+    assert info["custom_data"] == {}
+    assert bag_topics(bag_dir) == {CLOCK: "rosgraph_msgs/msg/Clock", DEPTH: "std_msgs/msg/Float64",
+                                   IMU: "sensor_msgs/msg/Imu"}
+
+    decoded = decode_bag(bag_dir)
+    assert len(decoded) == 3 * ticks
+    # and the mcap tools read the recording on their own (schemas, channels, summary)
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(bag_dir / "rec_0.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        tools = [(ch.topic, m.log_time, ros) for _s, ch, m, ros in reader.iter_decoded_messages()]
+    assert sorted((t, lt) for t, lt, _r in tools) == sorted((t, lt) for t, _ty, lt, _m in decoded)
+    assert [r.data for t, _lt, r in tools if t == DEPTH] == [_depth(k) for k in range(1, ticks + 1)]
+    assert [t for _topic, _ty, t, _m in decoded] == sorted(t for _topic, _ty, t, _m in decoded)
+    by_topic = {}
+    for topic, _type, t, msg in decoded:
+        by_topic.setdefault(topic, []).append((t, msg))
+    expected_times = [k * TICK_NS for k in range(1, ticks + 1)]
+    assert [m.data for _t, m in by_topic[DEPTH]] == [_depth(k) for k in range(1, ticks + 1)]
+    assert [t for t, _m in by_topic[DEPTH]] == expected_times        # logged at sim time
+    assert [t for t, _m in by_topic[CLOCK]] == expected_times
+    assert [m.clock.sec * NS + m.clock.nanosec for _t, m in by_topic[CLOCK]] == expected_times
+    assert [t for t, _m in by_topic[IMU]] == expected_times
+    assert [m.header.stamp.sec * NS + m.header.stamp.nanosec for _t, m in by_topic[IMU]] == expected_times
+    assert info["starting_time"]["nanoseconds_since_epoch"] == TICK_NS
+    assert info["duration"]["nanoseconds"] == (ticks - 1) * TICK_NS
+
+
+def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):
+    domain, ticks = 72, 40
+    bag_dir = tmp_path / "killed"
+    log_path = tmp_path / "recorder.log"
+    proc = None
+    with _ros(domain, monkeypatch, "test_pub_sigkill") as (node, executor):
+        pubs = _make_publishers(node)
+        try:
+            proc = _spawn("glider_sim.nodes.recorder_node",
+                          {"output": bag_dir, "topics": f"[{CLOCK},{DEPTH}]",
+                           "chunk_period_s": 1.0, "discovery_period_s": 0.2}, domain, log_path)
+            _wait_recorder(executor, pubs, proc, log_path, imu=False)
+            _publish_ticks(node, executor, pubs, ticks)          # imu too: must not be recorded
+            time.sleep(0.5)
+            proc.send_signal(signal.SIGKILL)
+            assert proc.wait(timeout=10) == -signal.SIGKILL
+        finally:
+            _kill(proc)
+
+    # the provisional metadata.yaml is there, saying nothing was counted
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 0 and info["relative_file_paths"] == ["killed_0.mcap"]
+    messages = read_bag(bag_dir)
+    assert {m[0] for m in messages} <= {CLOCK, DEPTH}
+    kill_time = ticks * TICK_NS
+    depth = [(t, msg.data) for topic, _ty, t, msg in decode_bag(bag_dir) if topic == DEPTH]
+    sent = [(k * TICK_NS, _depth(k)) for k in range(1, ticks + 1)]
+    assert depth == sent[:len(depth)], _log(log_path)                 # a clean prefix
+    assert all(t in {d[0] for d in depth} for t, _v in sent if t <= kill_time - 1.5 * NS), \
+        f"only {len(depth)} of {ticks} depth messages survived\n{_log(log_path)}"
+    clock_times = [t for topic, _ty, t, _d in messages if topic == CLOCK]
+    assert clock_times == [t for t, _v in sent[:len(clock_times)]]
+    assert len(clock_times) >= 25
+
+
+# --------------------------------------------------------------------------- replay
+
+
+def _collect(node):
+    got = {"depth": [], "clock": [], "imu": []}
+    # with the publisher's source timestamp (wall ns): when the player published it
+    node.create_subscription(Float64, DEPTH, lambda m, info: got["depth"].append(
+        (info["source_timestamp"] / NS, m.data)), reliable_qos(1000))
+    node.create_subscription(Clock, CLOCK, lambda m: got["clock"].append(
+        m.clock.sec * NS + m.clock.nanosec), reliable_qos(1000))
+    node.create_subscription(Imu, IMU, lambda m: got["imu"].append(m.header.stamp.sec * NS
+                                                                     + m.header.stamp.nanosec),
+                             reliable_qos(1000))
+    return got
+
+
+def _play(tmp_path, monkeypatch, domain, bag_path, params, expected):
+    log_path = tmp_path / "player.log"
+    proc = None
+    with _ros(domain, monkeypatch, f"test_sub_{domain}") as (node, executor):
+        got = _collect(node)
+        try:
+            proc = _spawn("glider_sim.nodes.bag_player", {"bag": bag_path, **params}, domain, log_path)
+            _spin_until(executor, lambda: proc.poll() is not None, 25.0, None, log_path,
+                        "the player to finish")
+            assert proc.returncode == 0, _log(log_path)
+            _spin_until(executor, lambda: all(len(got[k]) >= n for k, n in expected.items()),
+                        5.0, None, log_path, f"replayed messages {expected}")
+            end = time.monotonic() + 0.3
+            while time.monotonic() < end:                   # nothing more should come
+                executor.spin_once(timeout_sec=0.05)
+        finally:
+            _kill(proc)
+    return got
+
+
+def test_replay_without_clock_in_bag_publishes_clock(tmp_path, monkeypatch):
+    bag_dir = tmp_path / "play"
+    n = 30
+    t0 = 100 * NS
+    w = BagWriter(bag_dir)
+    w.add_topic(DEPTH, "std_msgs/msg/Float64")
+    w.add_topic(IMU, "sensor_msgs/msg/Imu")
+    times = [t0 + k * TICK_NS for k in range(n)]
+    for k, t in enumerate(times):
+        w.write(DEPTH, serialize_message(Float64(data=_depth(k))), t)
+        w.write(IMU, serialize_message(_imu(t, k)), t)
+    w.close()
+
+    got = _play(tmp_path, monkeypatch, 73, bag_dir, {"rate": 0.0},
+                {"depth": n, "imu": n, "clock": n})
+    assert [v for _w, v in got["depth"]] == [_depth(k) for k in range(n)]
+    assert got["imu"] == times
+    assert got["clock"] == times                      # one /clock per recorded time, in order
+
+
+def test_replay_recorded_clock_at_rate(tmp_path, monkeypatch):
+    bag_dir = tmp_path / "withclock"
+    n = 30
+    w = BagWriter(bag_dir)
+    w.add_topic(CLOCK, "rosgraph_msgs/msg/Clock")
+    w.add_topic(DEPTH, "std_msgs/msg/Float64")
+    times = [k * TICK_NS for k in range(1, n + 1)]
+    for k, t in enumerate(times):
+        w.write(CLOCK, serialize_message(_clock(t)), t)
+        w.write(DEPTH, serialize_message(Float64(data=_depth(k))), t)
+    w.close()
+
+    rate = 10                                             # an integer works too (`rate:=10`)
+    got = _play(tmp_path, monkeypatch, 74, bag_dir, {"rate": rate}, {"depth": n, "clock": n})
+    assert [v for _w, v in got["depth"]] == [_depth(k) for k in range(n)]
+    assert got["clock"] == times                      # the recorded /clock, not a synthetic one
+    wall_span = got["depth"][-1][0] - got["depth"][0][0]
+    expected_span = (times[-1] - times[0]) / NS / rate        # 0.29 s
+    assert wall_span >= 0.8 * expected_span, wall_span
+    assert wall_span < expected_span + 2.0, wall_span
+
+
+@pytest.mark.parametrize("module, params", [
+    ("glider_sim.nodes.recorder_node", {}),
+    ("glider_sim.nodes.recorder_node", {"chunk_period_s": "fast"}),
+    ("glider_sim.nodes.bag_player", {}),
+    ("glider_sim.nodes.bag_player", {"bag": "/nonexistent/bag"}),
+])
+def test_bad_parameters_exit_2(tmp_path, module, params):
+    if "chunk_period_s" in params:
+        params = {"output": tmp_path / "never", **params}
+    log_path = tmp_path / "node.log"
+    proc = None
+    try:
+        proc = _spawn(module, params, 75, log_path)
+        assert proc.wait(timeout=20) == 2, _log(log_path)
+    finally:
+        _kill(proc)
+    assert "error" in _log(log_path)
