@@ -1,5 +1,7 @@
 """`make bench`: speed figures measured in one run on this machine, printed as one JSON object.
 
+Graph figures: the same 2-cycle virtual mooring through the ROS 2 graph (processes started, run
+to the end of the schedule, stopped), with and without the recorder.
 Engine figures are real-time factors (simulated seconds / wall seconds, best of 3) of the scenario
 runner including the measured-data table it records; the peer is gliderflight's 2-DOF
 DynamicGliderModel.solve over 4 h of Slocum yos, measured in the same run.
@@ -34,6 +36,13 @@ def main() -> None:
     mission_rtf, mission_t = engine_rtf("virtual_mooring_24h.yaml")
     glide_rtf, glide_t = engine_rtf("glide_4h.yaml")
     peer = measure_gliderflight_rtf(duration_s=glide_t)
+    from graph_bench import graph_rtf
+    runs = {"multi": [], "multi_no_recorder": [], "single": []}
+    for i in range(2):                             # interleaved, best of two: this machine is noisy
+        runs["multi"].append(graph_rtf(False, True, 51 + 3 * i)[0])
+        runs["multi_no_recorder"].append(graph_rtf(False, False, 52 + 3 * i)[0])
+        runs["single"].append(graph_rtf(True, True, 53 + 3 * i)[0])
+    best = {k: max(v) for k, v in runs.items()}
     out = {
         "engine_rtf_mission_24h": round(mission_rtf),
         "engine_mission_simulated_s": mission_t,
@@ -43,6 +52,12 @@ def main() -> None:
         "gliderflight_version": peer["gliderflight_version"],
         "ratio_engine_glide_vs_gliderflight": round(glide_rtf / peer["gliderflight_rtf_glide_4h"], 2),
         "target_engine_rtf": 20000,
+        "graph_rtf_multi_process": round(best["multi"]),
+        "graph_rtf_single_process": round(best["single"]),
+        "graph_rtf_multi_process_no_recorder": round(best["multi_no_recorder"]),
+        "recording_overhead_fraction": round(1.0 - best["multi"] / best["multi_no_recorder"], 3),
+        "graph_runs_rtf": {k: [round(x) for x in v] for k, v in runs.items()},
+        "graph_scenario": "virtual_mooring_24h.yaml with cycles: 2 (Tsukuyomi, 3000 m, 2 h sleep)",
         "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count()},
     }
     print(json.dumps(out, indent=2))

@@ -249,7 +249,7 @@ class BagWriter:
     final metadata.yaml; a provisional one (zero counts) is written at open."""
 
     def __init__(self, bag_dir: PathLike, chunk_period_s: float = 1.0,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "zstd"):
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "zstd", fsync: bool = False):
         from mcap.writer import CompressionType, Writer
 
         if chunk_period_s <= 0:
@@ -263,6 +263,7 @@ class BagWriter:
             raise FileExistsError(f"{self.path} exists already, not overwriting")
         self.chunk_period_ns = int(round(chunk_period_s * 1e9))
         self.chunk_size = int(chunk_size)
+        self.fsync = fsync
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE, "": CompressionType.NONE}[compression]
         self._stream = open(self.path, "wb")
@@ -347,7 +348,7 @@ class BagWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Close the open chunk (if it holds messages), write it out and fsync the file."""
+        """Close the open chunk (if it holds messages) and write it out to the OS."""
         self._check_open()
         if self._chunk_messages:
             self.chunks_flushed += 1
@@ -383,8 +384,10 @@ class BagWriter:
             raise ValueError(f"bag {self.bag_dir} is closed")
 
     def _fsync(self) -> None:
+        """Hand the bytes to the OS (enough to survive SIGKILL); fsync too only if asked (power loss)."""
         self._stream.flush()
-        os.fsync(self._stream.fileno())
+        if self.fsync:
+            os.fsync(self._stream.fileno())
 
     def _write_metadata(self, provisional: bool) -> None:
         start = 0 if provisional or self.start_ns is None else self.start_ns

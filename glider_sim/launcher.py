@@ -61,8 +61,10 @@ def _stop(proc: subprocess.Popen) -> int:
 
 
 def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = False,
-           timeout_s: float | None = None, env: dict | None = None, log_dir: str | Path | None = None) -> dict:
-    """Run the graph until the schedule finishes; returns timing and exit codes."""
+           timeout_s: float | None = None, env: dict | None = None, log_dir: str | Path | None = None,
+           record: bool = True) -> dict:
+    """Run the graph until the schedule finishes; returns timing and exit codes.
+    `record=False` runs it without the recorder (out_dir then only holds the logs)."""
     from .scenario import load_scenario
     params_file = Path(params_file).resolve()
     scenario_path = scenario_from_params(params_file)
@@ -76,6 +78,8 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     log_dir.mkdir(parents=True, exist_ok=True)
     params = load_yaml(params_file)                  # a resolved copy: the scenario as an absolute path
     params["/**"]["ros__parameters"]["scenario"] = str(scenario_path)
+    if not record:
+        params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})["wait_for_recorder"] = False
     params_file = log_dir / "params.yaml"
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     overrides: dict = {}
@@ -89,12 +93,13 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     try:
         if single_process:
             start("graph", _node("glider_sim.nodes.single_process", params_file,
-                                 {**overrides, "output": str(out_dir)}, "--record",
+                                 {**overrides, "output": str(out_dir)}, *(["--record"] if record else []),
                                  *[f"--{a}" for a in actuators]))
             main = procs["graph"]
         else:
-            start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
-                                         {**overrides, "output": str(out_dir)}))
+            if record:
+                start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
+                                             {**overrides, "output": str(out_dir)}))
             for a in actuators:
                 start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, overrides, a))
             start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, overrides))

@@ -1,0 +1,44 @@
+"""Real-time factor of the ROS 2 graph on the default 2-cycle virtual-mooring scenario."""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from glider_sim.launcher import launch
+from glider_sim.vehicle import config_path
+
+
+def _files(tmp: Path) -> Path:
+    scenario = yaml.safe_load(config_path("scenarios/virtual_mooring_24h.yaml").read_text())
+    scenario["cycles"] = 2
+    scenario["vehicle"] = str(config_path("vehicles/tsukuyomi.yaml"))
+    (tmp / "mooring_2cycles.yaml").write_text(yaml.safe_dump(scenario))
+    params = yaml.safe_load(config_path("ros/graph.params.yaml").read_text())
+    params["/**"]["ros__parameters"]["scenario"] = str(tmp / "mooring_2cycles.yaml")
+    (tmp / "params.yaml").write_text(yaml.safe_dump(params))
+    return tmp / "params.yaml"
+
+
+def graph_rtf(single_process: bool, record: bool, domain: int) -> tuple[float, float]:
+    """(real-time factor, simulated seconds); wall time counts from process start to the end."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        result = launch(_files(tmp), tmp / "bag", single_process=single_process, record=record,
+                        env={"ROS_DOMAIN_ID": str(domain)}, timeout_s=1800)
+        if any(code != 0 for code in result["exit_codes"].values()):
+            raise RuntimeError(f"graph run failed: {result}")
+        sim_s = _simulated_seconds(result["logs"])
+        return sim_s / result["wall_s"], sim_s
+
+
+def _simulated_seconds(log_dir: str) -> float:
+    """The schedule's last event time, from its log ('t = ... s: ...')."""
+    last = 0.0
+    for name in os.listdir(log_dir):
+        for line in open(os.path.join(log_dir, name)):
+            if "]: t = " in line:
+                last = max(last, float(line.split("]: t = ")[1].split(" s")[0]))
+    return last
