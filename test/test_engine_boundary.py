@@ -1,0 +1,30 @@
+"""The engine imports nothing from ROS: only glider_sim/nodes (the adapters) may."""
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+ROS_MODULES = ("rclpy", "rosgraph_msgs", "sensor_msgs", "nav_msgs", "std_msgs", "std_srvs",
+               "diagnostic_msgs", "geometry_msgs", "builtin_interfaces", "glider_msgs_py")
+
+
+def imported_modules(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_engine_and_control_have_no_ros_imports():
+    files = [p for p in (ROOT / "glider_sim").rglob("*.py") if "nodes" not in p.parts]
+    files += list((ROOT / "glider_control").rglob("*.py"))
+    assert len(files) > 10
+    for path in files:
+        ros = imported_modules(path) & set(ROS_MODULES)
+        # the CLI's launch/replay commands and the launcher start nodes as processes; only the
+        # launch summary reads the bag through glider_msgs_py
+        allowed = {"glider_msgs_py"} if path.name == "cli.py" else set()
+        assert ros <= allowed, f"{path.relative_to(ROOT)} imports {sorted(ros)}"
