@@ -18,6 +18,7 @@ import yaml
 from .config import ConfigError, load_yaml
 
 STOP_TIMEOUT_S = 15.0
+RECORDER_NICE = 10
 
 
 def ros_env(extra: dict | None = None) -> dict:
@@ -85,9 +86,10 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     overrides: dict = {}
     procs: dict[str, subprocess.Popen] = {}
 
-    def start(name, cmd):
+    def start(name, cmd, nice=0):
         log = open(log_dir / f"{name}.log", "w")
-        procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+        procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                       preexec_fn=(lambda: os.nice(nice)) if nice else None)
 
     t0 = time.perf_counter()
     try:
@@ -98,8 +100,9 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
             main = procs["graph"]
         else:
             if record:
+                # lower priority: the lockstep chain is scheduled first, the recorder takes idle CPU
                 start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
-                                             {**overrides, "output": str(out_dir)}))
+                                             {**overrides, "output": str(out_dir)}), nice=RECORDER_NICE)
             for a in actuators:
                 start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, overrides, a))
             start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, overrides))
