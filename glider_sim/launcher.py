@@ -83,7 +83,6 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
         params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})["wait_for_recorder"] = False
     params_file = log_dir / "params.yaml"
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
-    overrides: dict = {}
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name, cmd, nice=0):
@@ -95,18 +94,18 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     try:
         if single_process:
             start("graph", _node("glider_sim.nodes.single_process", params_file,
-                                 {**overrides, "output": str(out_dir)}, *(["--record"] if record else []),
+                                 {"output": str(out_dir)}, *(["--record"] if record else []),
                                  *[f"--{a}" for a in actuators]))
             main = procs["graph"]
         else:
             if record:
                 # lower priority: the lockstep chain is scheduled first, the recorder takes idle CPU
                 start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
-                                             {**overrides, "output": str(out_dir)}), nice=RECORDER_NICE)
+                                             {"output": str(out_dir)}), nice=RECORDER_NICE)
             for a in actuators:
-                start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, overrides, a))
-            start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, overrides))
-            start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, overrides))
+                start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a))
+            start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, {}))
+            start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, {}))
             main = procs["schedule_node"]
         while main.poll() is None:
             if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
