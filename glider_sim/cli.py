@@ -1,4 +1,4 @@
-"""`glider-sim` command line: steady, simulate, effects, demo."""
+"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo."""
 from __future__ import annotations
 
 import argparse
@@ -74,7 +74,7 @@ def summarize(runner, wall_s: float) -> str:
     return "\n".join(lines)
 
 
-def _demo(args) -> int:
+def _scenario_demo(args) -> int:
     from .measured import write_table
     from .scenario import ScenarioRunner, load_scenario
     from .vehicle import config_path
@@ -85,10 +85,59 @@ def _demo(args) -> int:
     runner = ScenarioRunner(scenario).run()
     wall = time.perf_counter() - start
     print(summarize(runner, wall))
-    if args.out:
-        write_table(args.out, runner.rows, {"vehicle": scenario.vehicle.name, "scenario": str(path)})
-        print(f"table written to {args.out}")
+    if args.table:
+        write_table(args.table, runner.rows, {"vehicle": scenario.vehicle.name, "scenario": str(path)})
+        print(f"table written to {args.table}")
     return 0
+
+
+def _mission_report(track, mission, out_dir) -> None:
+    from glider_control import report
+    print(report.summary(track, mission.config))
+    for png in report.plot(track, mission.config, out_dir):
+        print(f"plot: {png}")
+
+
+def _mission(args) -> int:
+    """The mission controller on the engine (no ROS): summary and plots."""
+    from glider_control import report
+    from glider_control.config import load_mission
+    from glider_control.runner import MissionRunner
+    mission = load_mission(args.config)
+    start = time.perf_counter()
+    runner = MissionRunner(mission).run()
+    wall = time.perf_counter() - start
+    print(f"{mission.scenario.vehicle.name}: {runner.sim.t / 3600:.2f} h simulated on the engine in {wall:.1f} s")
+    _mission_report(report.from_runner(runner), mission, args.out)
+    return 0 if not runner.controller.reason else 1
+
+
+def _demo(args) -> int:
+    """The default virtual mooring through the ROS 2 graph: bag, summary, plots."""
+    from pathlib import Path
+
+    from glider_control import report
+    from glider_control.config import load_mission
+    from .launcher import launch, scenario_from_params
+    from .vehicle import config_path
+    if args.scenario:
+        return _scenario_demo(args)
+    params = config_path("ros/mission.params.yaml")
+    out = Path(args.out)
+    bag = out / "bag"
+    if bag.exists():
+        import shutil
+        shutil.rmtree(bag)
+        shutil.rmtree(out / "bag_logs", ignore_errors=True)
+    mission = load_mission(scenario_from_params(params))
+    print(f"running {mission.scenario.source} through the ROS 2 graph (one process per node) ...", flush=True)
+    result = launch(params, bag, timeout_s=args.timeout)
+    track = report.from_bag(bag, mission.config, mission.scenario.environment)
+    sim_s = track.t[-1] if track.t else 0.0
+    print(f"graph ran {sim_s / 3600:.2f} h of sim time in {result['wall_s']:.0f} s wall "
+          f"({sim_s / max(result['wall_s'], 1e-9):.0f}x real time); bag {bag}")
+    _mission_report(track, mission, out)
+    return 0 if all(code == 0 for code in result["exit_codes"].values()) else 1
 
 
 def _launch(args) -> int:
@@ -142,9 +191,15 @@ def main(argv=None) -> int:
     p.add_argument("bag")
     p.add_argument("--rate", type=float, default=1.0, help="playback rate; 0 = as fast as possible")
     p.set_defaults(func=_replay)
-    p = sub.add_parser("demo", help="run the default virtual-mooring scenario and print a summary")
-    p.add_argument("--scenario")
-    p.add_argument("--out")
+    p = sub.add_parser("mission", help="run a mission (config/missions/*.yaml) on the engine: summary and plots")
+    p.add_argument("--config", required=True, help="mission YAML")
+    p.add_argument("--out", default="mission_out", help="folder for the plots")
+    p.set_defaults(func=_mission)
+    p = sub.add_parser("demo", help="run the default virtual mooring through the ROS 2 graph: bag, summary, plots")
+    p.add_argument("--out", default="demo_out", help="folder for the bag and the plots")
+    p.add_argument("--timeout", type=float, default=1800.0, help="wall-clock limit [s]")
+    p.add_argument("--scenario", help="instead: run this actuator-schedule scenario on the engine")
+    p.add_argument("--table", help="with --scenario: write its measured-data table (CSV) here")
     p.set_defaults(func=_demo)
     args = parser.parse_args(argv)
     try:

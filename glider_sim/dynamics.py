@@ -430,7 +430,24 @@ def stable_substep(x, u_in, P):
         rho_g = P[MASS] / P[V0] * P[G]
         lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] / I6[2, 2]))
         lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] ** 3 / 12.0 / I6[4, 4]))
+        # while the hull is piercing the surface its wave damping switches on within a substep,
+        # faster than the frozen implicit part follows: treat those rates as explicit then
+        if _emergence_changing(x, P):
+            lam = max(lam, P[SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]), P[SURF_HEAVE_DAMP] / I6[2, 2])
     return 2.0 / lam if lam > 0.0 else np.inf
+
+
+@njit(cache=True)
+def _emergence_changing(x, P):
+    """The emerged share a tenth of a second ahead (depth and pitch at their current rates)
+    differs from now by more than 0.1 % of the hull: the surface crossing is under way."""
+    tau = 0.1
+    R = rotation(x[3], x[4], x[5])
+    z_rate = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
+    pitch_rate = x[10] * math.cos(x[3]) - x[11] * math.sin(x[3])
+    now = emerged_slices(P, x[2], x[4]).sum()
+    ahead = emerged_slices(P, x[2] + z_rate * tau, x[4] + pitch_rate * tau).sum()
+    return abs(ahead - now) > 1e-3
 
 
 @njit(cache=True)

@@ -222,16 +222,21 @@ class Environment:
 
     # --- map frame ----------------------------------------------------------------------------
     def to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-        """(north, east) m about the origin: equirectangular projection, R = 6371 km."""
-        dlon = (lon_deg - self.origin_lon_deg + 180.0) % 360.0 - 180.0
-        return (R_EARTH * math.radians(lat_deg - self.origin_lat_deg),
-                R_EARTH * math.radians(dlon) * self._cos_lat0)
+        """(north, east) m about the origin."""
+        return local_from_latlon(lat_deg, lon_deg, self.origin_lat_deg, self.origin_lon_deg)
 
     def to_latlon(self, north_m: float, east_m: float) -> tuple[float, float]:
         """(lat, lon) deg of a local point: inverse equirectangular projection, R = 6371 km."""
         lat = self.origin_lat_deg + math.degrees(north_m / R_EARTH)
         lon = self.origin_lon_deg + math.degrees(east_m / (R_EARTH * self._cos_lat0))
         return lat, (lon + 180.0) % 360.0 - 180.0
+
+
+def local_from_latlon(lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
+    """(north, east) m of (lat, lon) about (lat0, lon0): equirectangular projection, R = 6371 km."""
+    dlon = (lon_deg - lon0_deg + 180.0) % 360.0 - 180.0
+    return (R_EARTH * math.radians(lat_deg - lat0_deg),
+            R_EARTH * math.radians(dlon) * math.cos(math.radians(lat0_deg)))
 
 
 def _gsw_density(temp: Linear, sal: Linear, lat: float, lon: float) -> Linear:

@@ -1,7 +1,7 @@
 """`glider-sim launch` and `glider-sim replay` for pip installs (no ros2 launch there).
 
 Starts every node of the graph as its own process (or all in one process), waits until the
-schedule is finished, then stops the nodes with SIGINT, the recorder last, so the bag is complete.
+schedule or the mission (a scenario file with a `mission:` block runs mission_node) is finished, then stops the nodes with SIGINT, the recorder last, so the bag is complete.
 """
 from __future__ import annotations
 
@@ -70,6 +70,7 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     params_file = Path(params_file).resolve()
     scenario_path = scenario_from_params(params_file)
     scenario = load_scenario(scenario_path)
+    controller = "mission_node" if "mission" in load_yaml(scenario_path) else "schedule_node"
     actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.raw.get("actuators", {})]
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
@@ -95,6 +96,7 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
         if single_process:
             start("graph", _node("glider_sim.nodes.single_process", params_file,
                                  {"output": str(out_dir)}, *(["--record"] if record else []),
+                                 *(["--mission"] if controller == "mission_node" else []),
                                  *[f"--{a}" for a in actuators]))
             main = procs["graph"]
         else:
@@ -104,9 +106,9 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
                                              {"output": str(out_dir)}), nice=RECORDER_NICE)
             for a in actuators:
                 start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a))
-            start("schedule_node", _node("glider_sim.nodes.schedule_node", params_file, {}))
+            start(controller, _node(f"glider_sim.nodes.{controller}", params_file, {}))
             start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, {}))
-            main = procs["schedule_node"]
+            main = procs[controller]
         while main.poll() is None:
             if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
                 break

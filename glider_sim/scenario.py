@@ -62,7 +62,7 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     data = load_yaml(path)
     root = Section(data, path)
     root.unknown_keys({"vehicle", "environment", "initial", "dt_s", "output_period_s", "duration_s",
-                       "cycles", "steps", "end", "seed", "description"})
+                       "cycles", "steps", "end", "seed", "description", "mission"})
     if vehicle is None:
         name = root.string("vehicle")
         candidate = Path(path).parent / name
@@ -77,8 +77,8 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     acts = init.section("actuators", required=False)
     initial["actuators"] = {k: acts.number(k) for k in acts.data}
     raw_steps = data.get("steps", [])
-    if not isinstance(raw_steps, list) or not raw_steps:
-        raise root.error("steps", "must be a non-empty list")
+    if not isinstance(raw_steps, list) or not (raw_steps or root.has("mission")):
+        raise root.error("steps", "must be a non-empty list (or give a mission: block, see glider_control)")
     steps = []
     for i, item in enumerate(raw_steps):
         sec = Section(item, path, f"steps[{i}]")

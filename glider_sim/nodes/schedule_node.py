@@ -16,6 +16,7 @@ from std_msgs.msg import Float64, Header, String
 
 from glider_msgs_py import convert, names
 from glider_sim.nodes.common import SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.nodes.lockstep import publishers_matched
 from glider_sim.scenario import Schedule
 
 
@@ -45,18 +46,13 @@ class ScheduleNode(Node):
 
     def _check_ready(self) -> None:
         """No tick is answered before every command topic reaches its actuator node."""
-        if not self.ready and all(self._matched(a) for a in self.actuators):
-            self.ready = True
+        if not self.ready:
+            publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.actuators}
+            required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.actuators}
+            self.ready = publishers_matched(self, publishers, required)
         if self.ready and self.pending is not None:
             msg, self.pending = self.pending, None
             self._on_status(msg)
-
-    def _matched(self, actuator: str) -> bool:
-        """The actuator node subscribes to the command topic and our publisher has matched every
-        subscription the graph lists for it (the recorder's included)."""
-        infos = self.get_subscriptions_info_by_topic(names.ACTUATOR_TOPICS[actuator][0])
-        return (any(i.node_name == f"{actuator}_node" for i in infos)
-                and self.cmd[actuator].get_subscription_count() >= len(infos))
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         if not self.ready:

@@ -1,0 +1,196 @@
+"""mission_node: the virtual-mooring controller (glider_control) on the graph's topics.
+
+It reads only what the vehicle would: pressure depth, IMU attitude, altimeter, GPS fixes, the
+actuators' reported positions and power, and a leak input (/glider/faults/leak, std_msgs/Bool).
+It is a lockstep controller of dynamics_node: it steps the controller once per /glider/status tick,
+after that tick's sensor messages, publishes the commands that changed, then acknowledges the tick.
+Services (std_srvs/Trigger): /glider/mission/start, /abort, /pause_at_surface.
+Parameters: `scenario` (the mission YAML), `autostart`, and the between-cycle changes
+watch_circle_lat_deg, watch_circle_lon_deg, watch_circle_radius_m, seabed_depth_m, max_depth_m,
+sleep_s, cycles (set with `ros2 param set`; they take effect at the next surfacing).
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState, NavSatFix, Range
+from std_msgs.msg import Bool, Float64, Header, String
+from std_srvs.srv import Trigger
+
+from glider_msgs_py import convert, names
+from glider_sim.nodes.common import SIM_TIME, declare, run_nodes
+from glider_sim.nodes.lockstep import publishers_matched
+
+LEAK = "/glider/faults/leak"
+DROP_WEIGHT = "/glider/drop_weight/cmd"          # std_msgs/Float64: kg released
+CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg": "circle_lon_deg",
+                 "watch_circle_radius_m": "circle_radius_m", "seabed_depth_m": "seabed_depth_m",
+                 "max_depth_m": "max_depth_m", "sleep_s": "sleep_s", "cycles": "cycles"}
+
+
+class MissionNode(Node):
+    def __init__(self):
+        super().__init__("mission_node", parameter_overrides=SIM_TIME)
+        from glider_control.config import load_mission
+        from glider_control.mission import MissionController
+        from glider_sim.vehicle import config_path
+        path = declare(self, "scenario", "") or str(config_path("missions/virtual_mooring.yaml"))
+        self.mission = load_mission(path)
+        cfg = self.mission.config
+        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=declare(self, "autostart", True))
+        for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
+            value = getattr(cfg, field)                     # from the first surfacing on
+            given = declare(self, param, int(value) if field == "cycles" else float(value))
+            if given != value:
+                self.ctl.request_change(field, given)
+        self.add_on_set_parameters_callback(self._on_params)
+        qos = names.reliable_qos()
+        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], qos) for a in self.ctl.fitted}
+        self.drop_pub = self.create_publisher(Float64, DROP_WEIGHT, qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, qos)
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, qos)
+        self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
+        self.create_subscription(Imu, names.IMU, self._on_imu, qos)
+        self.create_subscription(Range, names.ALTIMETER, self._on_altimeter, qos)
+        self.create_subscription(NavSatFix, names.GPS_FIX, self._on_fix, qos)
+        self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
+        self.create_subscription(DiagnosticArray, names.POWER, self._on_power, qos)
+        self.create_subscription(Bool, LEAK, self._on_leak, qos)
+        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
+        for srv, handler in ((names.SRV_START, self.ctl.start), (names.SRV_ABORT, self.ctl.abort),
+                             (names.SRV_PAUSE_AT_SURFACE, self.ctl.pause_at_surface)):
+            self.create_service(Trigger, srv, lambda req, resp, h=handler: self._trigger(h, resp))
+        self.depth_count = 0
+        self.depth = math.nan
+        self.attitude = (math.nan, math.nan, math.nan)
+        self.imu_t = self.alt_t = -1.0
+        self.altitude = math.nan
+        self.fix: tuple[float, float] | None = None
+        self.positions: dict[str, float] = {}
+        self.power: dict[str, float] = {}
+        self.leak = False
+        self.pending: list[DiagnosticArray] = []
+        self.ticks = 0
+        self.last_state = ""
+        self.done = False
+        self.ready = False
+        self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _check_ready(self) -> None:
+        """No tick is answered before the commands reach the actuator nodes (and the recorder).
+        Checked once the first tick is in: by then dynamics_node has seen the recorder (if any)."""
+        if not self.ready and self.pending:
+            publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.cmd}
+            publishers.update({names.MISSION_STATE: self.state_pub, names.MISSION_DIAGNOSTICS: self.diag_pub})
+            required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.cmd}
+            self.ready = publishers_matched(self, publishers, required)
+            self._try_tick()
+
+    # ---- inputs (never raise on a bad message) ---------------------------------------------------
+    def _on_depth(self, msg: Float64) -> None:
+        self.depth, self.depth_count = float(msg.data), self.depth_count + 1
+        self._try_tick()
+
+    def _on_imu(self, msg: Imu) -> None:
+        self.attitude, self.imu_t = convert.attitude_from_imu(msg), convert.from_stamp(msg.header.stamp)
+        self._try_tick()
+
+    def _on_altimeter(self, msg: Range) -> None:
+        r = float(msg.range)
+        self.altitude = r if math.isfinite(r) and 0.0 <= r <= msg.max_range else math.nan   # REP-117: inf = no echo
+        self.alt_t = convert.from_stamp(msg.header.stamp)
+        self._try_tick()
+
+    def _on_fix(self, msg: NavSatFix) -> None:
+        if msg.status.status >= 0 and math.isfinite(msg.latitude) and math.isfinite(msg.longitude):
+            self.fix = (float(msg.latitude), float(msg.longitude))
+
+    def _on_joints(self, msg: JointState) -> None:
+        for joint, (position, _, _) in convert.joints_from_joint_state(msg).items():
+            name = joint.rsplit("_", 1)[0]
+            if name in self.ctl.fitted and joint != "wingtip_actual_deg" and math.isfinite(position):
+                self.positions[name] = position
+
+    def _on_power(self, msg: DiagnosticArray) -> None:
+        try:
+            for actuator, (power_w, _) in convert.power_from_status(msg).items():
+                self.power[actuator] = power_w
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring malformed power status: {exc}")
+
+    def _on_leak(self, msg: Bool) -> None:
+        self.leak = self.leak or bool(msg.data)
+
+    def _on_params(self, params) -> SetParametersResult:
+        try:
+            for p in params:
+                if p.name in CHANGE_PARAMS:
+                    self.ctl.request_change(CHANGE_PARAMS[p.name], p.value)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _trigger(self, handler, response):
+        response.message = handler()
+        response.success = not response.message.startswith(("nothing", "already"))
+        self.get_logger().info(f"service: {response.message}")
+        return response
+
+    # ---- lockstep ---------------------------------------------------------------------------
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        self.pending.append(msg)
+        self._try_tick()
+
+    def _try_tick(self) -> None:
+        """Step once the tick's depth, IMU and altimeter messages have all arrived."""
+        while self.ready and self.pending and not self.done:
+            t = convert.from_stamp(self.pending[0].header.stamp)
+            if self.depth_count <= self.ticks or self.imu_t < t - 1e-6 or self.alt_t < t - 1e-6:
+                return
+            self.pending.pop(0)
+            self.ticks += 1
+            self._step(t)
+
+    def _step(self, t: float) -> None:
+        from glider_control.mission import Observation
+        roll, pitch, heading = self.attitude
+        obs = Observation(t=t, depth_m=self.depth, pitch_rad=pitch, roll_rad=roll, heading_rad=heading,
+                          altitude_m=self.altitude, fix=self.fix, actuators=dict(self.positions),
+                          power_w=sum(self.power.values()), leak=self.leak)
+        self.fix = None
+        for name, value in self.ctl.update(obs).items():
+            if name == "drop_weight":
+                self.drop_pub.publish(Float64(data=float(value)))
+            else:
+                self.cmd[name].publish(Float64(data=float(value)))
+        if self.ctl.state != self.last_state or (self.ctl.done and not self.done):
+            self._publish_state(t)
+        self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=self.get_name()))
+        if self.ctl.done and not self.done:
+            self.get_logger().info(f"mission over: {self.ctl.state} {self.ctl.reason}")
+            self.done = True
+
+    def _publish_state(self, t: float) -> None:
+        ctl = self.ctl
+        self.last_state = ctl.state
+        text = ctl.state + (f": {ctl.reason}" if ctl.reason else "")
+        self.state_pub.publish(String(data=text))
+        level = DiagnosticStatus.ERROR if ctl.reason else DiagnosticStatus.OK
+        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node", message=text,
+                                  values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
+        self.diag_pub.publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        self.get_logger().info(f"t = {t:.0f} s: {text} at {self.depth:.1f} m")
+
+
+def main(argv=None) -> int:
+    return run_nodes([MissionNode], argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

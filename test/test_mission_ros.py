@@ -1,0 +1,120 @@
+"""mission_node in the ROS 2 graph (real rclpy, Fast DDS on loopback): the default mission gives the
+engine's state sequence and surfacings; services and parameters drive it."""
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from test_graph_ros import ROOT, RosClient, ros_env, stop
+
+pytestmark = pytest.mark.ros
+MISSION = ROOT / "config/missions/virtual_mooring.yaml"
+PARAMS = ROOT / "config/ros/mission.params.yaml"
+
+
+@pytest.fixture(scope="module")
+def engine_run():
+    from glider_control.config import load_mission
+    from glider_control.runner import MissionRunner
+    return MissionRunner(load_mission(MISSION)).run()
+
+
+@pytest.fixture(scope="module")
+def graph_track(tmp_path_factory):
+    from glider_control import report
+    from glider_control.config import load_mission
+    from glider_sim.launcher import launch
+    out = tmp_path_factory.mktemp("mission") / "bag"
+    result = launch(PARAMS, out, timeout_s=900, env={"ROS_DOMAIN_ID": "61"})
+    assert all(code == 0 for code in result["exit_codes"].values()), result
+    mission = load_mission(MISSION)
+    return report.from_bag(out, mission.config, mission.scenario.environment), mission
+
+
+def test_mission_node_is_installed_for_ros2_run():
+    import os
+    os.environ["AMENT_PREFIX_PATH"] = sys.prefix + os.pathsep + os.environ.get("AMENT_PREFIX_PATH", "")
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    exe = Path(get_package_prefix("glider_sim")) / "lib/glider_sim/mission_node"
+    assert exe.is_file() and os.access(exe, os.X_OK)
+    share = Path(get_package_share_directory("glider_sim"))
+    for rel in ("config/missions/virtual_mooring.yaml", "config/ros/mission.params.yaml"):
+        assert (share / rel).is_file(), rel
+
+
+def test_graph_mission_gives_the_engine_state_sequence_and_surfacings(engine_run, graph_track):
+    from glider_control import report
+    track, mission = graph_track
+    ctl = engine_run.controller
+    engine_states = [(e["t"], e["state"]) for e in ctl.events if e["transition"]]
+    assert [s for _, s in track.transitions] == [s for _, s in engine_states]
+    for (tg, _), (te, _) in zip(track.transitions, engine_states):
+        assert tg == pytest.approx(te, rel=0.05, abs=60.0)
+    graph_fixes = report.surfacings(track, mission.config.circle_radius_m)
+    engine_fixes = report.surfacings(report.from_runner(engine_run), mission.config.circle_radius_m)
+    assert len(graph_fixes) == len(engine_fixes) == 3
+    for g, e in zip(graph_fixes, engine_fixes):
+        # within 5 % of the distance from the mooring point (and of the watch radius)
+        miss = math.hypot(g["north_m"] - e["north_m"], g["east_m"] - e["east_m"])
+        assert miss <= 0.05 * max(e["distance_m"], mission.config.circle_radius_m)
+        assert g["inside"] == e["inside"]
+    assert set(track.energy_wh) >= {"DIVE", "BRAKE", "SLEEP", "ASCEND", "SURFACE"}
+    assert sum(track.energy_wh.values()) == pytest.approx(sum(ctl.energy_j.values()) / 3600.0, rel=0.05)
+
+
+def test_start_abort_services_and_parameter_checks(tmp_path):
+    """autostart off: nothing happens until /start; /abort mid-dive ends in EMERGENCY_ASCENT at the
+    surface with the reason published; an invalid parameter change is refused."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+    from glider_msgs_py import names
+    domain = 62
+    params = tmp_path / "mission.params.yaml"
+    params.write_text(PARAMS.read_text().replace("../missions/virtual_mooring.yaml", str(MISSION))
+                      .replace("autostart: true", "autostart: false")
+                      .replace("wait_for_recorder: true", "wait_for_recorder: false"))
+    env = ros_env(domain)
+    procs = [subprocess.Popen([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
+                               "--params-file", str(params)],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+             for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
+                                  ("actuator_node", ["roll_mass"]), ("mission_node", []), ("dynamics_node", []))]
+    client = RosClient(domain)
+    states = []
+    try:
+        client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
+                                        names.reliable_qos())
+        start = client.node.create_client(Trigger, names.SRV_START)
+        abort = client.node.create_client(Trigger, names.SRV_ABORT)
+        set_params = client.node.create_client(SetParameters, "/mission_node/set_parameters")
+        assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready()
+                           and set_params.service_is_ready())
+
+        def call(cli, request):
+            future = cli.call_async(request)
+            assert client.spin(30, until=future.done)
+            return future.result()
+
+        bad = call(set_params, SetParameters.Request(
+            parameters=[Parameter("watch_circle_radius_m", value=0.0).to_parameter_msg()]))
+        assert not bad.results[0].successful and "circle_radius_m" in bad.results[0].reason
+        client.spin(3)
+        assert states == ["IDLE"] or states == []             # waiting for /start
+        assert call(start, Trigger.Request()).success
+        assert client.spin(120, until=lambda: "DIVE" in states)
+        client.spin(2)
+        reply = call(abort, Trigger.Request())
+        assert reply.success and "abort_requested" in reply.message
+        assert client.spin(180, until=lambda: procs[3].poll() is not None)   # mission_node exits at the surface
+        client.spin(1)
+        assert states[-1] == "EMERGENCY_ASCENT: abort_requested"
+        assert procs[3].returncode == 0
+    finally:
+        client.close()
+        for p in procs:
+            stop(p)
