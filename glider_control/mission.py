@@ -20,7 +20,7 @@ IDLE, PRE_DIVE, DIVE, BRAKE, SLEEP, ASCEND, SURFACE, COMPLETE, EMERGENCY = (
 FLYING = (DIVE, BRAKE, ASCEND)
 RATE_TAU_S = 30.0                  # depth-rate filter time constant
 TOUCHDOWN_STILL_S = 120.0          # depth unchanged this long near the charted seabed = landed
-LIFTOFF_M = 5.0                    # rise above the landing depth that counts as lift-off
+LIFTOFF_M = 0.5                  # rise above the landing depth that counts as lift-off
 ROLL_AUTHORITY_DEG = 5.0          # roll error with the roll loop pinned that counts as lost authority
 RISING_MPS = 0.02                  # an emergency ascent slower than this releases the drop weight
 CHANGEABLE = {"circle_lat_deg", "circle_lon_deg", "circle_radius_m", "seabed_depth_m", "max_depth_m",

@@ -287,3 +287,18 @@ def test_bad_mission_yaml_is_refused_naming_the_field(field, tmp_path):
     with pytest.raises(ConfigError) as err:
         load_mission(path)
     assert err.value.field == field and str(path) in str(err.value)
+
+
+def test_mission_cli_prints_the_summary_and_writes_the_plots(tmp_path, capsys):
+    from glider_sim.cli import main
+    def one_short_cycle(d):
+        d["mission"]["cycles"] = 1
+        d["mission"]["states"]["sleep"]["duration_s"] = 600.0
+    path = variant(tmp_path, MOORING, one_short_cycle)
+    assert main(["mission", "--config", str(path), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for state in ["PRE_DIVE"] + CYCLE + ["COMPLETE"]:
+        assert state in out
+    assert "energy per phase [Wh]" in out and out.count("inside") == 2      # launch + 1 surfacing
+    for png in ("depth_profile.png", "plan_view.png"):
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

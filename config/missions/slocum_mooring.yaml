@@ -54,7 +54,7 @@ mission:
     stall_m: 2.0
     sensor_timeout_s: 30.0
     mission_timeout_s: 86400.0
-    actuator_timeout_s: {pump: 120.0, battery: 60.0, wingtip: 60.0}
+    actuator_timeout_s: {pump: 120.0, battery: 60.0, wingtip: 300.0}   # wingtip: open loop, judged by the roll response
     actuator_tolerance: {pump: 2.0, battery: 0.3, wingtip: 0.3}
   energy:
     hotel_w: 1.0                   # [estimate] science bay and flight computer

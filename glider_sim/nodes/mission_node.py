@@ -26,6 +26,7 @@ from glider_msgs_py import convert, names
 from glider_sim.nodes.common import SIM_TIME, declare, run_nodes
 from glider_sim.nodes.lockstep import publishers_matched
 
+DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diagnostics
 LEAK = "/glider/faults/leak"
 DROP_WEIGHT = "/glider/drop_weight/cmd"          # std_msgs/Float64: kg released
 CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg": "circle_lon_deg",
@@ -78,6 +79,7 @@ class MissionNode(Node):
         self.pending: list[DiagnosticArray] = []
         self.ticks = 0
         self.last_state = ""
+        self.next_diagnostics = 0.0
         self.done = False
         self.ready = False
         self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -171,6 +173,8 @@ class MissionNode(Node):
                 self.cmd[name].publish(Float64(data=float(value)))
         if self.ctl.state != self.last_state or (self.ctl.done and not self.done):
             self._publish_state(t)
+        elif t >= self.next_diagnostics:
+            self._publish_diagnostics(t)
         self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=self.get_name()))
         if self.ctl.done and not self.done:
             self.get_logger().info(f"mission over: {self.ctl.state} {self.ctl.reason}")
@@ -179,13 +183,20 @@ class MissionNode(Node):
     def _publish_state(self, t: float) -> None:
         ctl = self.ctl
         self.last_state = ctl.state
-        text = ctl.state + (f": {ctl.reason}" if ctl.reason else "")
-        self.state_pub.publish(String(data=text))
+        self.state_pub.publish(String(data=self._state_text()))
+        self._publish_diagnostics(t)
+        self.get_logger().info(f"t = {t:.0f} s: {self._state_text()} at {self.depth:.1f} m")
+
+    def _state_text(self) -> str:
+        return self.ctl.state + (f": {self.ctl.reason}" if self.ctl.reason else "")
+
+    def _publish_diagnostics(self, t: float) -> None:
+        ctl, text = self.ctl, self._state_text()
+        self.next_diagnostics = t + DIAGNOSTICS_PERIOD_S
         level = DiagnosticStatus.ERROR if ctl.reason else DiagnosticStatus.OK
         status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node", message=text,
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
         self.diag_pub.publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
-        self.get_logger().info(f"t = {t:.0f} s: {text} at {self.depth:.1f} m")
 
 
 def main(argv=None) -> int:
