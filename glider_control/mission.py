@@ -189,7 +189,7 @@ class MissionController:
             self.first_fix_t, self.surface_fixes = None, []
             self._set(pump=cfg.surface_pump_cc, battery=cfg.surface_battery_mm, roll=0.0)
         elif state == DIVE:
-            self._start_leg(cfg.dive)
+            self._start_leg(cfg.dive, cfg.roll)
         elif state == BRAKE:
             self._set(pump=cfg.brake_pump_cc, battery=cfg.brake_battery_mm)
             self.pinned_since = None
@@ -198,8 +198,7 @@ class MissionController:
             self.landing_depth = self.depth
             self._set(pump=cfg.sleep_pump_cc)
         elif state == ASCEND:
-            self._start_leg(cfg.climb)
-            self.roll_pid = Pid(cfg.roll_climb)
+            self._start_leg(cfg.climb, cfg.roll_climb)
         elif state == EMERGENCY:
             self._set(pump=max(cfg.climb.pump_cc, cfg.surface_pump_cc), battery=cfg.climb.battery_mm, roll=0.0)
 
@@ -207,10 +206,10 @@ class MissionController:
         self.events.append({"t": self.t, "state": self.state, "depth_m": self.depth, "cycle": self.cycle,
                             "note": note, "transition": transition})
 
-    def _start_leg(self, leg) -> None:
+    def _start_leg(self, leg, roll_gains) -> None:
         self.pitch_pid.reset(leg.battery_mm)
         self.heading_pid.reset()
-        self.roll_pid = Pid(self.cfg.roll)
+        self.roll_pid = Pid(roll_gains)
         self.roll_pid.reset(0.0)
         self._set(pump=leg.pump_cc, battery=leg.battery_mm, roll=0.0)
 
