@@ -5,6 +5,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 ROS_MODULES = ("rclpy", "rosgraph_msgs", "sensor_msgs", "nav_msgs", "std_msgs", "std_srvs",
                "diagnostic_msgs", "geometry_msgs", "builtin_interfaces", "glider_msgs_py")
+BAG_IO = "glider_msgs_py.bag"        # MCAP bag I/O on the mcap package alone: not ROS
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -14,8 +15,15 @@ def imported_modules(path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             names.update(alias.name.split(".")[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0])
+            names.add(node.module.split(".")[0] if node.module != BAG_IO else BAG_IO)
     return names
+
+
+def test_bag_io_imports_no_ros_at_module_level():
+    tree = ast.parse((ROOT / "glider_msgs_py/bag.py").read_text())
+    top = {n.module.split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
+    top |= {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names}
+    assert not top & set(ROS_MODULES)
 
 
 def test_engine_and_control_have_no_ros_imports():
@@ -24,7 +32,7 @@ def test_engine_and_control_have_no_ros_imports():
     assert len(files) > 10
     for path in files:
         ros = imported_modules(path) & set(ROS_MODULES)
-        # the CLI's launch/replay commands and the launcher start nodes as processes; only the
-        # launch summary reads the bag through glider_msgs_py
-        allowed = {"glider_msgs_py"} if path.name == "cli.py" else set()
+        # the CLI's launch/replay commands and the launcher start nodes as processes; bag readers
+        # (the launch summary, the mission report, the gap workflow) use glider_msgs_py.bag only
+        allowed = set()
         assert ros <= allowed, f"{path.relative_to(ROOT)} imports {sorted(ros)}"
