@@ -38,10 +38,16 @@ def main() -> None:
     peer = measure_gliderflight_rtf(duration_s=glide_t)
     from graph_bench import graph_rtf
     runs = {"multi": [], "multi_no_recorder": [], "single": []}
+    missing = []                                   # messages the recorded bags lack (should be none)
+    stop_s = {k: [] for k in runs}
     for i in range(2):                             # interleaved, best of two: this machine is noisy
-        runs["multi"].append(graph_rtf(False, True, 51 + 3 * i)[0])
-        runs["multi_no_recorder"].append(graph_rtf(False, False, 52 + 3 * i)[0])
-        runs["single"].append(graph_rtf(True, True, 53 + 3 * i)[0])
+        for key, single, record, domain in (("multi", False, True, 51), ("multi_no_recorder", False, False, 52),
+                                            ("single", True, True, 53)):
+            rtf, _, stop, lost = graph_rtf(single, record, domain + 3 * i)
+            runs[key].append(rtf)
+            stop_s[key].append(round(stop, 1))
+            if lost:
+                missing.append({"run": f"{key} {i}", **lost})
     best = {k: max(v) for k, v in runs.items()}
     out = {
         "engine_rtf_mission_24h": round(mission_rtf),
@@ -57,9 +63,14 @@ def main() -> None:
         "graph_rtf_multi_process_no_recorder": round(best["multi_no_recorder"]),
         "recording_overhead_fraction": round(1.0 - best["multi"] / best["multi_no_recorder"], 3),
         "graph_runs_rtf": {k: [round(x) for x in v] for k, v in runs.items()},
+        "graph_runs_stop_s": stop_s,               # schedule end -> every node exited, bag closed
+        "graph_recorded_bags_complete": not missing,
+        "graph_recorded_messages_missing": missing,
         "graph_scenario": "virtual_mooring_24h.yaml with cycles: 2 (Tsukuyomi, 3000 m, 2 h sleep)",
         "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count()},
     }
+    from gap_bench import measure_gap              # the model-gap workflow on 4 h and 24 h datasets
+    out.update(measure_gap())
     print(json.dumps(out, indent=2))
 
 

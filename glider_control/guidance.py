@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from glider_sim.environment import local_from_latlon  # noqa: F401  (the fixes' map projection)
 
 class FlightModel:
     """Steady-flight angle of attack from the pitch, as gliderflight does for dead reckoning

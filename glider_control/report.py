@@ -11,8 +11,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from glider_sim.environment import local_from_latlon
+
 from .config import MissionConfig
-from .guidance import local_from_latlon
 
 STATE_COLOURS = {"PRE_DIVE": "tab:gray", "DIVE": "tab:blue", "BRAKE": "tab:purple", "SLEEP": "tab:brown",
                  "ASCEND": "tab:green", "SURFACE": "tab:orange", "COMPLETE": "black",

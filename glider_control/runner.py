@@ -40,11 +40,6 @@ def observe(sim: Simulator, sensors_lost: bool = False, leak: bool = False) -> O
                        actuators=sim.actuator_positions(), power_w=float(sim.power_w()), leak=leak)
 
 
-def drop_weight(sim: Simulator, mass_kg: float) -> None:
-    """Release an emergency weight carried at the centre of buoyancy: the rigid mass falls by mass_kg."""
-    sim.params[dyn.MASS] -= mass_kg
-
-
 class MissionRunner:
     """Steps the engine with the controller in the loop; keeps rows for plots and the summary."""
 
@@ -92,7 +87,7 @@ class MissionRunner:
             commands = ctl.update(observe(sim, lost, leak))
             for name, value in commands.items():
                 if name == "drop_weight":
-                    drop_weight(sim, value)
+                    sim.drop_weight(value)
                 else:
                     sim.command(name, value)
             if sim.t >= next_row - 1e-9:

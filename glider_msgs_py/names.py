@@ -20,6 +20,8 @@ STATUS = "/glider/status"                    # diagnostic_msgs/DiagnosticArray: 
 TICK_ACK = "/glider/tick_ack"                # std_msgs/Header (frame_id = node name): a controller is done with a tick
 MISSION_STATE = "/glider/mission/state"      # std_msgs/String
 MISSION_DIAGNOSTICS = "/glider/mission/diagnostics"
+LEAK = "/glider/faults/leak"                 # std_msgs/Bool: a leak detector input (fault injection)
+DROP_WEIGHT = "/glider/drop_weight/cmd"      # std_msgs/Float64: kg of emergency weight released
 
 # actuator name -> (command topic, joint name, unit of the Float64 command)
 ACTUATOR_TOPICS = {

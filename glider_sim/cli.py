@@ -1,4 +1,4 @@
-"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo."""
+"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast."""
 from __future__ import annotations
 
 import argparse
@@ -201,6 +201,8 @@ def main(argv=None) -> int:
     p.add_argument("--scenario", help="instead: run this actuator-schedule scenario on the engine")
     p.add_argument("--table", help="with --scenario: write its measured-data table (CSV) here")
     p.set_defaults(func=_demo)
+    from .gap.cli import add_subcommands as gap_subcommands
+    gap_subcommands(sub)                             # gap, hindcast
     args = parser.parse_args(argv)
     try:
         return args.func(args)

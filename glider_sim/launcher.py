@@ -18,7 +18,7 @@ import yaml
 from .config import ConfigError, load_yaml
 
 STOP_TIMEOUT_S = 15.0
-RECORDER_NICE = 10
+RECORDER_NICE = 0                 # at nice 10 a starved recorder fell behind and lost data under load
 
 
 def ros_env(extra: dict | None = None) -> dict:
@@ -101,7 +101,6 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
             main = procs["graph"]
         else:
             if record:
-                # lower priority: the lockstep chain is scheduled first, the recorder takes idle CPU
                 start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
                                              {"output": str(out_dir)}), nice=RECORDER_NICE)
             for a in actuators:

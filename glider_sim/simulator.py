@@ -93,6 +93,13 @@ class Simulator:
         return self.actuators[name].command(value)
 
     # ---- stepping -------------------------------------------------------------------
+    def drop_weight(self, mass_kg: float) -> None:
+        """Release an emergency weight carried at the centre of buoyancy: the rigid mass falls by
+        mass_kg (no moment change). Non-positive or non-finite values raise ValueError."""
+        if not (math.isfinite(mass_kg) and 0.0 < mass_kg < self.params[dyn.MASS]):
+            raise ValueError(f"drop weight must be a positive mass below the vehicle's, got {mass_kg!r}")
+        self.params[dyn.MASS] -= mass_kg
+
     def set_external_actuators(self, actual: dict[str, float]) -> None:
         """Drive the dynamics with true actuator positions from outside (e.g. the ROS actuator
         nodes) instead of the internal emulators; effects' reported-to-true offsets still apply."""

@@ -158,6 +158,48 @@ def test_written_bag_decodes_with_mcap_tools(tmp_path):
                                    "/glider/odom": "nav_msgs/msg/Odometry"}
 
 
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_indexes_statistics_and_crcs_are_valid(tmp_path, compression):
+    """The chunk and message indexes, statistics and CRCs that BagWriter packs itself, as the
+    mcap readers use them: filtered, reversed and time-bounded reads, and a CRC-checking scan."""
+    from mcap.reader import NonSeekingReader
+    bag_dir = tmp_path / compression
+    w = BagWriter(bag_dir, compression=compression)
+    w.add_topic("/glider/depth", "std_msgs/msg/Float64")
+    w.add_topic("/glider/imu", "sensor_msgs/msg/Imu")
+    sent = []
+    for k in range(50):                              # 5 s at 10 Hz: 5 chunks
+        t = 7 * S + k * (S // 10)
+        for topic, msg in (("/glider/depth", Float64(data=float(k))), ("/glider/imu", _imu(k))):
+            w.write(topic, serialize_message(msg), t)
+            sent.append((topic, t))
+        if k == 20:                                  # a topic that appears mid-recording
+            w.add_topic("/glider/odom", "nav_msgs/msg/Odometry")
+        if k > 20:
+            w.write("/glider/odom", serialize_message(_odom(k)), t)
+            sent.append(("/glider/odom", t))
+    w.close()
+    with open(w.path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        stats = summary.statistics
+        assert stats.message_count == len(sent) and stats.chunk_count == len(summary.chunk_indexes) == 5
+        assert (stats.message_start_time, stats.message_end_time) == (7 * S, 7 * S + 49 * (S // 10))
+        ids = {ch.topic: ch.id for ch in summary.channels.values()}
+        assert dict(stats.channel_message_counts) == {ids["/glider/depth"]: 50, ids["/glider/imu"]: 50,
+                                                      ids["/glider/odom"]: 29}
+        assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
+        for topic in ids:
+            got = [m.log_time for _s, _c, m in reader.iter_messages(topics=[topic])]
+            assert got == [t for tp, t in sent if tp == topic]
+        assert len(list(reader.iter_messages(reverse=True))) == len(sent)
+        window = [m.log_time for _s, _c, m in reader.iter_messages(starting_at=9 * S, ending_before=10 * S)]
+        assert window and min(window) >= 9 * S and max(window) < 10 * S
+    with open(w.path, "rb") as f:
+        scanned = [(c.topic, m.log_time) for _s, c, m in NonSeekingReader(f, validate_crcs=True).iter_messages()]
+    assert scanned == sent
+
+
 def test_metadata_yaml(tmp_path):
     bag_dir = tmp_path / "meta"
     w, sent = _write_sample(bag_dir, seconds=2)

@@ -2,7 +2,6 @@
 faults, steady-glide control quality and config validation."""
 from __future__ import annotations
 
-import copy
 import math
 from pathlib import Path
 

@@ -3,7 +3,6 @@ engine's state sequence and surfacings; services and parameters drive it."""
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest

@@ -19,7 +19,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
 
 POWER_PERIOD_S = 10.0
 
@@ -42,8 +42,9 @@ class ActuatorNode(Node):
         cmd_topic, self.joint, unit = names.ACTUATOR_TOPICS[actuator]
         self.piston_area = getattr(self.act, "piston_area_m2", 0.0)
         qos = names.reliable_qos()
-        self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, qos)
-        self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, qos)
+        pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
+        self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, pub_qos)
+        self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, pub_qos)
         self.create_subscription(Float64, cmd_topic, self._on_command, qos)
         self.create_subscription(Clock, names.CLOCK, self._on_clock, qos)
         if actuator == "pump":                      # only the pump's rates depend on depth and pressure

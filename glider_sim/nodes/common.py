@@ -4,14 +4,25 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from typing import Callable, Iterable
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+
+# History depth of the graph's publishers and of the recorder's subscriptions. Reliable keep-last
+# only repairs losses within the history, so a recorder that falls behind the lockstep chain by more
+# than this many messages of a topic (it runs at lower priority, on a shared machine) would lose
+# data: 10,000 ticks is 20 s at 500x real time.
+RECORD_DEPTH = 10_000
+ACK_TIMEOUT_S = 10.0     # at exit, how long a node waits for readers to take what it published
+                         # (glider_sim.launcher sends SIGKILL after 15 s)
 
 
 class NodeConfigError(RuntimeError):
@@ -45,6 +56,21 @@ def scenario_parameter(node):
     return load_scenario(path)
 
 
+def _wait_for_acks(node, deadline: float) -> None:
+    """Before a node goes, let every reliable reader (the recorder, which may lag behind) take
+    what the node published: its history goes with it. Bounded by `deadline` (monotonic)."""
+    from rclpy.duration import Duration
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        try:
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                print(f"{node.get_name()}: {pub.topic_name}: not every subscriber took all messages "
+                      f"within {ACK_TIMEOUT_S:.0f} s", file=sys.stderr)
+                return
+        except Exception:                          # publisher already gone
+            continue
+
+
 def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
     """Init rclpy, build the nodes, spin them in one executor until a signal or until any node sets
     `done`; then call each node's `finish()` (if any) before shutdown. Returns the exit code."""
@@ -66,11 +92,22 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
         executor = EventsExecutor()              # rclpy's event queue: ~6x the SingleThreadedExecutor here
         for node in nodes:
             executor.add_node(node)
-        while not stop.is_set() and rclpy.ok() and not any(getattr(n, "done", False) for n in nodes):
-            executor.spin_once(timeout_sec=0.05)
+        # a loop of spin_once() would run this Python loop once per event (per message: ~12 a tick);
+        # the executor's own loop runs them all, and a wall-time timer ends it on a signal or
+        # when a node is done (its timeout alone does not: it only counts while idle)
+        finished = Future()
+
+        def check() -> None:
+            if stop.is_set() or not rclpy.ok() or any(getattr(n, "done", False) for n in nodes):
+                finished.set_result(True)
+
+        nodes[0].create_timer(0.05, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        while not finished.done() and rclpy.ok():
+            executor.spin_until_future_complete(finished, timeout_sec=1.0)
     except KeyboardInterrupt:
         pass
     finally:
+        deadline = time.monotonic() + ACK_TIMEOUT_S
         for node in nodes:
             finish = getattr(node, "finish", None)
             if finish is not None:
@@ -79,6 +116,7 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
                 except Exception as exc:          # finishing must not stop the others finishing
                     print(f"{node.get_name()}: finish failed: {exc}")
                     code = 1
+            _wait_for_acks(node, deadline)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -23,7 +23,7 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix, Range
 from std_msgs.msg import Float64, Header
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import SIM_TIME, declare, run_nodes, scenario_parameter
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes, scenario_parameter
 from glider_sim.scenario import antenna_out
 
 RECORDED_TOPICS = (names.ODOM, names.PRESSURE, names.DEPTH, names.IMU, names.ALTIMETER, names.GPS_FIX,
@@ -53,17 +53,19 @@ class DynamicsNode(Node):
         self.sim.set_external_actuators(self.actual)
         self.expected = set(self.sim.actuators)
         qos = names.reliable_qos()
+        pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
         self.pub = {
-            names.CLOCK: self.create_publisher(Clock, names.CLOCK, qos),
-            names.ODOM: self.create_publisher(Odometry, names.ODOM, qos),
-            names.PRESSURE: self.create_publisher(FluidPressure, names.PRESSURE, qos),
-            names.DEPTH: self.create_publisher(Float64, names.DEPTH, qos),
-            names.IMU: self.create_publisher(Imu, names.IMU, qos),
-            names.ALTIMETER: self.create_publisher(Range, names.ALTIMETER, qos),
-            names.GPS_FIX: self.create_publisher(NavSatFix, names.GPS_FIX, qos),
-            names.STATUS: self.create_publisher(DiagnosticArray, names.STATUS, qos),
+            names.CLOCK: self.create_publisher(Clock, names.CLOCK, pub_qos),
+            names.ODOM: self.create_publisher(Odometry, names.ODOM, pub_qos),
+            names.PRESSURE: self.create_publisher(FluidPressure, names.PRESSURE, pub_qos),
+            names.DEPTH: self.create_publisher(Float64, names.DEPTH, pub_qos),
+            names.IMU: self.create_publisher(Imu, names.IMU, pub_qos),
+            names.ALTIMETER: self.create_publisher(Range, names.ALTIMETER, pub_qos),
+            names.GPS_FIX: self.create_publisher(NavSatFix, names.GPS_FIX, pub_qos),
+            names.STATUS: self.create_publisher(DiagnosticArray, names.STATUS, pub_qos),
         }
         self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
+        self.create_subscription(Float64, names.DROP_WEIGHT, self._on_drop_weight, qos)
         self.create_subscription(Header, names.TICK_ACK, self._on_ack, qos)
         self.reported: dict[str, float] = {}        # actuator -> stamp of its last JointState
         self.acked: dict[str, float] = {}
@@ -127,6 +129,13 @@ class DynamicsNode(Node):
                     self.actual[name] = position
                 self.reported[name] = t
         self._advance_if_ready()
+
+    def _on_drop_weight(self, msg: Float64) -> None:
+        try:
+            self.sim.drop_weight(float(msg.data))
+            self.get_logger().warning(f"t = {self.sim.t:.0f} s: drop weight of {msg.data} kg released")
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring drop weight command: {exc}")
 
     def _on_ack(self, msg: Header) -> None:
         self.acked[msg.frame_id] = convert.from_stamp(msg.stamp)

@@ -23,12 +23,10 @@ from std_msgs.msg import Bool, Float64, Header, String
 from std_srvs.srv import Trigger
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import SIM_TIME, declare, run_nodes
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes
 from glider_sim.nodes.lockstep import publishers_matched
 
 DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diagnostics
-LEAK = "/glider/faults/leak"
-DROP_WEIGHT = "/glider/drop_weight/cmd"          # std_msgs/Float64: kg released
 CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg": "circle_lon_deg",
                  "watch_circle_radius_m": "circle_radius_m", "seabed_depth_m": "seabed_depth_m",
                  "max_depth_m": "max_depth_m", "sleep_s": "sleep_s", "cycles": "cycles"}
@@ -51,18 +49,19 @@ class MissionNode(Node):
                 self.ctl.request_change(field, given)
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
-        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], qos) for a in self.ctl.fitted}
-        self.drop_pub = self.create_publisher(Float64, DROP_WEIGHT, qos)
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE, qos)
-        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, qos)
-        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, qos)
+        pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
+        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos) for a in self.ctl.fitted}
+        self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, pub_qos)
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
         self.create_subscription(Imu, names.IMU, self._on_imu, qos)
         self.create_subscription(Range, names.ALTIMETER, self._on_altimeter, qos)
         self.create_subscription(NavSatFix, names.GPS_FIX, self._on_fix, qos)
         self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
         self.create_subscription(DiagnosticArray, names.POWER, self._on_power, qos)
-        self.create_subscription(Bool, LEAK, self._on_leak, qos)
+        self.create_subscription(Bool, names.LEAK, self._on_leak, qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
         for srv, handler in ((names.SRV_START, self.ctl.start), (names.SRV_ABORT, self.ctl.abort),
                              (names.SRV_PAUSE_AT_SURFACE, self.ctl.pause_at_surface)):

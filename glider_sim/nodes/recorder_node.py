@@ -9,7 +9,10 @@ Parameters
   discovery_period_s  0.5: how often (wall time) the graph is searched for new topics
 
 Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped
-messages (/clock, Header-first types) at their own stamp, others at the latest /clock.
+messages (/clock, Header-first types) at their own stamp, others at the latest /clock. The
+subscriptions keep common.RECORD_DEPTH messages, and so do the graph's publishers, which also wait
+at exit until the recorder has them: the recorder (lower CPU priority) may fall behind the lockstep
+chain without losing data.
 SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and closes the bag.
 
     python -m glider_sim.nodes.recorder_node --ros-args -p output:=/tmp/run1
@@ -17,7 +20,7 @@ SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and
 from __future__ import annotations
 
 import sys
-from typing import Dict, List, Optional
+from typing import Callable, Dict, List, Optional
 
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
@@ -27,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from glider_msgs_py.bag import BagWriter, message_class, stamp_ns, starts_with_stamp
 from glider_msgs_py.names import CLOCK, reliable_qos
-from glider_sim.nodes.common import SIM_TIME, NodeConfigError, run_nodes
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, run_nodes
 
 SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events")
 
@@ -71,6 +74,7 @@ class RecorderNode(Node):
         self._latest_clock_ns = 0
         self._stamped: Dict[str, bool] = {}
         self._subs: Dict[str, object] = {}
+        self._callbacks: Dict[str, Callable[[bytes], None]] = {}
         self._failed: Dict[str, str] = {}
         self._finished = False
         # the graph is searched on wall time: sim time may be paused or not started yet
@@ -87,9 +91,9 @@ class RecorderNode(Node):
         return topic not in SKIPPED_BY_DEFAULT and not _hidden(topic)
 
     def _qos_for(self, topic: str):
-        """reliable_qos(), relaxed to match what the topic's publishers offer (as rosbag2 does):
-        best effort if any publisher is best effort, transient local if all are."""
-        qos = reliable_qos()
+        """reliable_qos(RECORD_DEPTH), relaxed to match what the topic's publishers offer (as rosbag2
+        does): best effort if any publisher is best effort, transient local if all are."""
+        qos = reliable_qos(RECORD_DEPTH)
         try:
             infos = self.get_publishers_info_by_topic(topic)
         except Exception:                                     # graph query failed: keep default
@@ -119,28 +123,35 @@ class RecorderNode(Node):
                 self._failed[topic] = str(exc)
                 self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
                 continue
-            self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+            self._subs[topic] = self.create_subscription(cls, topic, self._callback(topic), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     # ------------------------------------------------------------------ data
-    def _log_time(self, topic: str, data: bytes) -> int:
-        """A stamped message (/clock, or a Header first) is logged at its own stamp, read from
-        the raw CDR, so delivery delays do not shift it; an unstamped one at the current sim time:
-        the node's ROS clock, or the latest /clock this node took if that is newer."""
-        if self._stamped.get(topic) and len(data) >= 12:
-            stamp = stamp_ns(data)
-            if topic == CLOCK:
-                self._latest_clock_ns = max(self._latest_clock_ns, stamp)
-            return stamp
-        return max(self.get_clock().now().nanoseconds, self._latest_clock_ns)
+    def _callback(self, topic: str):
+        """The subscription callback of `topic` (the recorder's hot path: ~12 messages per tick).
+        A stamped message (/clock, or a Header first) is logged at its own stamp, read from the
+        raw CDR, so delivery delays do not shift it; an unstamped one at the current sim time:
+        the node's ROS clock, or the latest /clock this node took if that is newer.
+        (No MessageInfo argument: rclpy's EventsExecutor, used by run_nodes, fails on those.)"""
+        write = self.writer.write
+        stamped = self._stamped[topic]
+        is_clock = topic == CLOCK
+        clock = self.get_clock()
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        # (no MessageInfo callback: rclpy's EventsExecutor, used by run_nodes, fails on those)
-        if self._finished:
-            return
-        self.writer.write(topic, data, self._log_time(topic, data))
-        self.received += 1
+        def on_message(data: bytes) -> None:
+            if self._finished:
+                return
+            if stamped and len(data) >= 12:
+                t = stamp_ns(data)
+                if is_clock and t > self._latest_clock_ns:
+                    self._latest_clock_ns = t
+            else:
+                t = max(clock.now().nanoseconds, self._latest_clock_ns)
+            write(topic, data, t)
+            self.received += 1
+
+        self._callbacks[topic] = on_message
+        return on_message
 
     def _drain(self) -> None:
         """Take what the subscriptions already hold (arrived before the signal but not yet
@@ -159,7 +170,7 @@ class RecorderNode(Node):
                 sent = info.get("source_timestamp", 0) if isinstance(info, dict) else 0
                 pending.append((sent, topic != CLOCK, len(pending), topic, data, info))
         for *_key, topic, data, _info in sorted(pending, key=lambda p: p[:3]):
-            self._on_message(topic, data)
+            self._callbacks[topic](data)
 
     def finish(self) -> None:
         """Record what is already queued, then close the bag (summary, footer, metadata.yaml)."""

@@ -15,7 +15,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64, Header, String
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
 from glider_sim.nodes.lockstep import publishers_matched
 from glider_sim.scenario import Schedule
 
@@ -33,10 +33,11 @@ class ScheduleNode(Node):
         self.scenario = scenario_parameter(self)
         self.schedule = Schedule(self.scenario)
         qos = names.reliable_qos()
-        self.cmd = {name: self.create_publisher(Float64, topic, qos)
+        pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
+        self.cmd = {name: self.create_publisher(Float64, topic, pub_qos)
                     for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE, qos)
-        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
         self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.raw.get("actuators", {})]
         self.pending: DiagnosticArray | None = None

@@ -1,0 +1,258 @@
+"""Load measured data (measured-data CSV, the project's MCAP bags, Slocum .dbd/.ebd) and align it.
+
+Everything becomes one `Measured`: the continuous channels resampled on a uniform time grid, and the
+GPS fixes kept as they are (sparse fixes are never interpolated).
+"""
+from __future__ import annotations
+
+import glob
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..config import ConfigError
+from ..measured import COLUMNS, read_table
+
+R_EARTH = 6371000.0          # equirectangular local frame, same radius as glider_sim.environment
+CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
+MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
+
+
+@dataclass
+class Measured:
+    t: np.ndarray                                   # uniform grid, s
+    cols: dict[str, np.ndarray]                     # column -> values on the grid (NaN = not measured)
+    fix_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    fix_north: np.ndarray = field(default_factory=lambda: np.zeros(0))   # m, local frame about the first fix
+    fix_east: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    meta: dict = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+
+    def has(self, name: str) -> bool:
+        v = self.cols.get(name)
+        return v is not None and bool(np.any(np.isfinite(v)))
+
+    def col(self, name: str) -> np.ndarray:
+        return self.cols.get(name, np.full(len(self.t), np.nan))
+
+    def window(self, i0: int, i1: int) -> "Measured":
+        """Rows i0..i1-1 (GPS fixes inside that time span)."""
+        t0, t1 = self.t[i0], self.t[i1 - 1]
+        keep = (self.fix_t >= t0) & (self.fix_t <= t1)
+        return Measured(self.t[i0:i1], {k: v[i0:i1] for k, v in self.cols.items()}, self.fix_t[keep],
+                        self.fix_north[keep], self.fix_east[keep], dict(self.meta), self.source)
+
+
+def _interp(t_grid: np.ndarray, t: np.ndarray, v: np.ndarray, angle: bool = False) -> np.ndarray:
+    """Linear interpolation over finite samples; grid points further than MAX_GAP_S from data stay NaN."""
+    ok = np.isfinite(t) & np.isfinite(v)
+    out = np.full(len(t_grid), np.nan)
+    if ok.sum() < 2:
+        return out
+    ts, vs = t[ok], v[ok]
+    if angle:
+        vs = np.degrees(np.unwrap(np.radians(vs)))
+    out = np.interp(t_grid, ts, vs)
+    j = np.clip(np.searchsorted(ts, t_grid), 1, len(ts) - 1)
+    gap = np.minimum(np.abs(t_grid - ts[j - 1]), np.abs(ts[j] - t_grid))
+    span = ts[j] - ts[j - 1]
+    out[(span > MAX_GAP_S) & (gap > 0.5 * MAX_GAP_S)] = np.nan
+    out[(t_grid < ts[0]) | (t_grid > ts[-1])] = np.nan
+    if angle:
+        out = out % 360.0
+    return out
+
+
+def align(streams: dict[str, tuple[np.ndarray, np.ndarray]], fixes: tuple[np.ndarray, np.ndarray, np.ndarray],
+          meta: dict, source: str, dt: float | None = None) -> Measured:
+    """Resample every (t, value) stream on one uniform grid (median sample interval, 1-10 s)."""
+    times = np.concatenate([s[0][np.isfinite(s[1])] for s in streams.values() if len(s[0])] or [np.zeros(0)])
+    if len(times) < 2:
+        raise ConfigError(source, "time_s", "fewer than two time stamps with data")
+    t0, t1 = float(np.min(times)), float(np.max(times))
+    if dt is None:
+        ref = streams.get("depth_m") or streams.get("pitch_deg") or next(iter(streams.values()))
+        d = np.diff(np.unique(ref[0][np.isfinite(ref[1])]))
+        dt = float(np.clip(np.median(d) if len(d) else 10.0, 1.0, 10.0))
+    grid = t0 + np.arange(int(math.floor((t1 - t0) / dt + 1e-6)) + 1) * dt
+    cols = {name: _interp(grid, t, v, angle=(name == "heading_deg")) for name, (t, v) in streams.items()}
+    if "depth_m" not in cols and "pressure_dbar" in cols:
+        cols["depth_m"] = cols["pressure_dbar"] * 1e4 / (1025.0 * 9.81)     # hydrostatic, p = ρ g z
+    ft, lat, lon = (np.asarray(a, float) for a in fixes)
+    ok = np.isfinite(ft) & np.isfinite(lat) & np.isfinite(lon)
+    ft, lat, lon = ft[ok], lat[ok], lon[ok]
+    north = east = np.zeros(0)
+    if len(ft):
+        lat0, lon0 = lat[0], lon[0]
+        north = R_EARTH * np.radians(lat - lat0)
+        east = R_EARTH * np.radians((lon - lon0 + 180.0) % 360.0 - 180.0) * math.cos(math.radians(lat0))
+        meta = dict(meta, fix_origin_lat_deg=float(lat0), fix_origin_lon_deg=float(lon0))
+    return Measured(grid, cols, ft, north, east, meta, source)
+
+
+# ---- CSV -------------------------------------------------------------------------------------
+
+def load_csv(path: str | Path) -> Measured:
+    """A measured-data table (shared/DESIGN.md); any subset of columns, NaN = not measured."""
+    data, meta = read_table(path)
+    unknown = [c for c in data if c not in COLUMNS]
+    if unknown:
+        raise ConfigError(path, unknown[0], f"unknown column (known: {', '.join(COLUMNS)})")
+    if "depth_m" not in data and "pressure_dbar" not in data:
+        raise ConfigError(path, "depth_m", "needs depth_m or pressure_dbar")
+    t = np.asarray(data["time_s"], float)
+    streams = {c: (t, np.asarray(data[c], float)) for c in CONTINUOUS if c in data}
+    fixes = (t, np.asarray(data.get("lat_deg", [math.nan] * len(t)), float),
+             np.asarray(data.get("lon_deg", [math.nan] * len(t)), float))
+    return align(streams, fixes, meta, str(path))
+
+
+# ---- bags (no rclpy: mcap-ros2-support decoding) ---------------------------------------------
+
+def _bag_messages(path: Path):
+    """(topic, log_time_s, decoded message) from every .mcap of a bag, via mcap_ros2's decoder."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from glider_msgs_py.bag import bag_files
+    for file in bag_files(path):
+        with open(file, "rb") as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            try:
+                for _, channel, message, msg in reader.iter_decoded_messages(log_time_order=False):
+                    yield channel.topic, message.log_time * 1e-9, msg
+            except Exception:               # a recording cut short: keep what was readable
+                continue
+
+
+def _euler_ned(q) -> tuple[float, float, float]:
+    """Engine (roll, pitch, heading) deg from a map(ENU)->base_link(FLU) quaternion (REP-103; see
+    glider_msgs_py.convert: roll φ, pitch −θ, yaw 90° − ψ)."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return math.degrees(roll), -math.degrees(pitch), (90.0 - math.degrees(yaw)) % 360.0
+
+
+def load_bag(path: str | Path) -> Measured:
+    """A bag following the topic contract: depth, IMU attitude, actuators (JointState), GPS fixes."""
+    path = Path(path)
+    s: dict[str, tuple[list, list]] = {}
+
+    def add(name, t, v):
+        s.setdefault(name, ([], []))
+        s[name][0].append(t)
+        s[name][1].append(v)
+    fixes = ([], [], [])
+    joint_map = {"pump_cc": "pump_cc", "battery_mm": "battery_mm", "wingtip_deg": "wingtip_deg",
+                 "roll_mass_mm": "roll_mass_mm"}
+    for topic, t, msg in _bag_messages(path):
+        if topic == "/glider/depth":
+            add("depth_m", t, msg.data)
+        elif topic == "/glider/imu":
+            r, p, h = _euler_ned(msg.orientation)
+            add("roll_deg", t, r)
+            add("pitch_deg", t, p)
+            add("heading_deg", t, h)
+        elif topic == "/glider/actuators":
+            for name, pos in zip(msg.name, msg.position):
+                if name in joint_map:
+                    add(joint_map[name], t, pos)
+        elif topic == "/glider/gps/fix":
+            fixes[0].append(t)
+            fixes[1].append(msg.latitude)
+            fixes[2].append(msg.longitude)
+        elif topic == "/glider/altimeter":
+            add("altitude_m", t, msg.range if math.isfinite(msg.range) else math.nan)
+    if "depth_m" not in s:
+        raise ConfigError(path, "/glider/depth", "no depth messages in the bag")
+    streams = {k: (np.array(v[0]), np.array(v[1], float)) for k, v in s.items()}
+    return align(streams, fixes, {"source": "bag"}, str(path))
+
+
+# ---- Slocum dbd/ebd ---------------------------------------------------------------------------
+
+SLOCUM_MAP = {"m_depth": ("depth_m", 1.0), "m_pitch": ("pitch_deg", 180.0 / math.pi),
+              "m_roll": ("roll_deg", 180.0 / math.pi), "m_heading": ("heading_deg", 180.0 / math.pi),
+              "m_fin": ("wingtip_deg", 180.0 / math.pi), "m_battpos": ("battery_mm", 25.4),
+              "m_altitude": ("altitude_m", 1.0)}
+INCH_MM = 25.4
+
+
+def load_slocum(pattern: str, cache_dir: str | None = None) -> Measured:
+    """Slocum flight (.dbd) and science (.ebd) files via dbdreader; m_battpos inches -> mm,
+    buoyancy from m_de_oil_vol or m_ballast_pumped (cc), in-situ density from the CTD with TEOS-10
+    (gsw: SA_from_SP, CT_from_t, rho)."""
+    import dbdreader
+    import gsw
+    files = sorted(glob.glob(pattern))
+    if not files:
+        raise ConfigError(pattern, "<file>", "no Slocum .dbd/.ebd files match")
+    if cache_dir is None:
+        cache_dir = str(Path(files[0]).parent / "cac")
+    try:
+        dbd = dbdreader.MultiDBD(filenames=files, cacheDir=cache_dir)
+    except Exception as exc:
+        raise ConfigError(pattern, "<file>", f"dbdreader cannot read: {exc}") from None
+    have = set(dbd.parameterNames.get("eng", [])) | set(dbd.parameterNames.get("sci", []))
+    streams = {}
+    for name, (col, scale) in SLOCUM_MAP.items():
+        if name in have:
+            t, v = dbd.get(name)
+            v = np.asarray(v, float) * scale
+            if col == "heading_deg":
+                v = v % 360.0
+            streams[col] = (np.asarray(t, float), v)
+    for name in ("m_de_oil_vol", "m_ballast_pumped"):
+        if name in have:
+            t, v = dbd.get(name)
+            if np.any(np.isfinite(v)) and len(v) > 1:
+                streams["pump_cc"] = (np.asarray(t, float), np.asarray(v, float))
+                break
+    if "depth_m" not in streams:
+        raise ConfigError(pattern, "m_depth", "not in the files")
+    fixes = (np.zeros(0), np.zeros(0), np.zeros(0))
+    if {"m_gps_lat", "m_gps_lon"} <= have:
+        t, lat, lon = dbd.get_sync("m_gps_lat", "m_gps_lon")
+        fixes = (t, _slocum_deg(lat), _slocum_deg(lon))
+    lat0 = float(np.nanmedian(fixes[1])) if len(fixes[1]) else 45.0
+    if {"sci_water_temp", "sci_water_cond", "sci_water_pressure"} <= have:
+        t, temp, cond, pres = dbd.get_sync("sci_water_temp", "sci_water_cond", "sci_water_pressure")
+        ok = (cond > 0.1) & (pres > 0.05)
+        t, temp, cond, p_dbar = t[ok], temp[ok], cond[ok], pres[ok] * 10.0     # bar -> dbar
+        sp = gsw.SP_from_C(cond * 10.0, temp, p_dbar)                           # S/m -> mS/cm
+        sa = gsw.SA_from_SP(sp, p_dbar, 0.0, lat0)
+        ct = gsw.CT_from_t(sa, temp, p_dbar)
+        streams["temperature_c"] = (t, temp)
+        streams["salinity_psu"] = (t, sp)
+        streams["density_kgm3"] = (t, gsw.rho(sa, ct, p_dbar))
+    meta = {"source": "slocum", "files": ", ".join(Path(f).name for f in files)}
+    return align(streams, fixes, meta, pattern)
+
+
+def _slocum_deg(v: np.ndarray) -> np.ndarray:
+    """dbdreader already converts NMEA DDMM.mmmm to decimal degrees; 'no fix' markers -> NaN."""
+    v = np.asarray(v, float)
+    return np.where(np.abs(v) > 180.0, np.nan, v)
+
+
+def load_measured(path: str | Path) -> Measured:
+    """Dispatch on what PATH is: a bag directory or .mcap, a CSV, or Slocum .dbd/.ebd (file or glob)."""
+    p = Path(path)
+    s = str(path)
+    if s.endswith((".dbd", ".ebd", ".sbd", ".tbd", "bd")) or any(ch in s for ch in "*?["):
+        if s.endswith((".dbd", ".ebd")) and p.exists():
+            s = str(p.with_suffix("")) + ".[de]bd"
+        return load_slocum(s)
+    if p.is_dir() or s.endswith(".mcap"):
+        return load_bag(p)
+    if not p.exists():
+        raise ConfigError(path, "<file>", "no such file")
+    return load_csv(p)

@@ -1,0 +1,686 @@
+"""Step 2: hindcast. The 6-DOF kernel driven by the measured actuator positions, in windows that are
+re-initialised from the measured state so that model errors do not integrate away.
+
+A *full run* tiles the whole record: consecutive windows are chained (velocity, rates, horizontal
+position and seabed contact carry over; depth and heading are re-set from the measurement at every
+window start, which starts no transient since neither enters the forces). A *fit run* simulates only
+a subset of windows, each started from a reference full run's state at that row with the measured
+depth and heading; its first `burn_in_s` is left out of the residuals so that a candidate's new
+equilibrium has settled.
+
+Residual channels (model − measured, all in reading space):
+  depth          depth change since the window's reference row, less its window mean (the start
+                 depth carries no information), m: the depth-rate channel
+  pitch, roll    attitude, deg
+  heading        heading change since the reference row, less its window mean, deg (turn rate)
+  speed          speed through water, m/s (only where measured)
+  surface_depth  floating depth at the surface, m (sees the pressure-sensor zero)
+  position       displacement between consecutive GPS fixes, east and north (dead reckoning), each pair
+                 scaled to a common 10 m uncertainty (σ² = 2σ_gps² + (5 % of the distance flown)²)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .. import dynamics as dyn
+from ..effects import EffectTargets, apply_effects
+from ..simulator import PROFILE_DZ_M
+from ..vehicle import Vehicle
+from .data import Measured
+from .segment import Segments
+
+WINDOW_S = 600.0           # hindcast window length
+BURN_IN_S = 60.0           # fit-run windows: rows left out while a candidate's equilibrium settles
+H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surface or below 0.35 m/s (the
+                               # kernel shortens them further when stability needs it)
+NOUT = 12                  # north, east, depth, roll, pitch, heading, speed, mode, tw_n, tw_e, free_t, free_z
+DYNAMIC_CHANNELS = ("depth", "pitch", "roll", "heading", "speed")
+
+
+class _SensorStub:
+    """Receives the sensor effects (glider_sim.effects sets these attributes)."""
+    def __init__(self):
+        self.pressure = type("P", (), {"depth_offset_m": 0.0})()
+        self.imu = type("I", (), {"pitch_bias_rad": 0.0})()
+        self.compass = type("C", (), {"heading_bias_rad": 0.0})()
+
+
+class _WingtipStub:
+    missed_step_fraction = 0.0
+
+
+@dataclass
+class ModelSpec:
+    """A vehicle plus effects resolved into what the hindcast needs: kernel parameters, actuator
+    reported-to-true maps and sensor offsets, all through the effect registry's own apply functions."""
+    P: np.ndarray
+    pump_offset_cc: float = 0.0
+    battery_offset_mm: float = 0.0
+    wingtip_loss: float = 0.0
+    depth_offset_m: float = 0.0
+    pitch_bias_deg: float = 0.0
+    compass_bias_deg: float = 0.0
+    current_en: tuple = (0.0, 0.0, 0.0, 0.0)      # east, north, shear east, shear north
+    wingtip_smooth: bool = False                  # missed steps as the mean loss (1 − f) per step
+    pitch_drives: bool = False                    # longitudinal model: the true pitch drives the glide
+
+    @property
+    def dynamic_key(self) -> tuple:
+        """What changes the simulated trajectory (sensor offsets and the current do not: see module doc)."""
+        P = self.P.copy()
+        P[[dyn.CUR_E, dyn.CUR_N, dyn.SHEAR_E, dyn.SHEAR_N]] = 0.0
+        return (P.tobytes(), self.pump_offset_cc, self.battery_offset_mm, self.wingtip_loss, self.wingtip_smooth,
+                self.pitch_bias_deg if self.pitch_drives else 0.0)
+
+
+def model_spec(vehicle: Vehicle, effects: dict, overrides: dict | None = None) -> ModelSpec:
+    """Kernel parameters of `vehicle` with `effects` applied; `overrides` sets parameter-vector
+    entries directly (calibration: index -> value)."""
+    P = vehicle.param_vector()
+    for idx, value in (overrides or {}).items():
+        P[idx] = value
+    sensors, wing = _SensorStub(), _WingtipStub()
+    targets = EffectTargets(P, sensors, {"wingtip": wing})
+    apply_effects(effects, targets)
+    cur = (P[dyn.CUR_E], P[dyn.CUR_N], P[dyn.SHEAR_E], P[dyn.SHEAR_N])
+    return ModelSpec(P, targets.offsets["pump_cc"], targets.offsets["battery_mm"], wing.missed_step_fraction,
+                     sensors.pressure.depth_offset_m, math.degrees(sensors.imu.pitch_bias_rad),
+                     math.degrees(sensors.compass.heading_bias_rad), cur)
+
+
+# ---- environment and inputs from the data -----------------------------------------------------
+
+def environment_profile(m: Measured, vehicle: Vehicle, max_depth_m: float) -> tuple[np.ndarray, float]:
+    """Kernel profile table from the measured CTD: density and temperature binned by depth (5 m),
+    hydrostatic pressure p(z) = ∫ρ g dz; the vehicle's reference density where density is not measured."""
+    n = int(math.ceil(max_depth_m / PROFILE_DZ_M)) + 1
+    z = np.arange(n) * PROFILE_DZ_M
+    depth = m.col("depth_m")
+
+    def binned(name, default):
+        v = m.col(name)
+        ok = np.isfinite(v) & np.isfinite(depth)
+        if ok.sum() < 3:
+            return np.full(n, default)
+        idx = np.clip(np.round(depth[ok] / PROFILE_DZ_M).astype(int), 0, n - 1)
+        sums, counts = np.bincount(idx, v[ok], n), np.bincount(idx, None, n)
+        have = counts > 0
+        return np.interp(z, z[have], sums[have] / counts[have])
+    prof = np.zeros((5, n))
+    prof[dyn.PROF_RHO] = binned("density_kgm3", vehicle.reference_density)
+    prof[dyn.PROF_TEMP] = binned("temperature_c", 10.0)
+    g = 9.81
+    prof[dyn.PROF_PRES] = np.concatenate([[0.0], np.cumsum(0.5 * (prof[0, 1:] + prof[0, :-1]) * g * PROFILE_DZ_M)])
+    return prof, PROFILE_DZ_M
+
+
+def seabed_depth(m: Measured) -> float:
+    """Seabed depth from the altimeter (depth + range·cosφ·cosθ, median), else none (1e6 m)."""
+    alt, depth = m.col("altitude_m"), m.col("depth_m")
+    tilt = np.cos(np.radians(np.nan_to_num(m.col("pitch_deg")))) * np.cos(np.radians(np.nan_to_num(m.col("roll_deg"))))
+    ok = np.isfinite(alt) & (alt > 0.3) & np.isfinite(depth)
+    if ok.sum() >= 5:
+        return float(np.median(depth[ok] + alt[ok] * tilt[ok]))
+    return 1e6
+
+
+def _filled(v: np.ndarray, default: float = 0.0) -> np.ndarray:
+    ok = np.isfinite(v)
+    if not ok.any():
+        return np.full(len(v), default)
+    idx = np.arange(len(v))
+    return np.interp(idx, idx[ok], v[ok])
+
+
+def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
+    """u_in per row interval (mean of its two ends): true pump m³ and battery m (reported + effect
+    offsets), lateral battery / roll mass m, true wingtip rad. Missed wingtip steps: each executed
+    step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀) (glider_sim.actuators.WingtipStepper)."""
+    n = len(m.t)
+    U = np.zeros((n, 5))
+    pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
+    roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
+    if spec.wingtip_loss > 0.0 and vehicle.wingtip:
+        if spec.wingtip_smooth:        # differentiable mean: every step keeps (1 − f) of its travel
+            wing = wing[0] + (1.0 - spec.wingtip_loss) * (wing - wing[0])
+        else:
+            wing = wingtip_true(wing, spec.wingtip_loss, _wingtip_step(vehicle))
+    U[:, 0] = (pump + spec.pump_offset_cc) * 1e-6
+    U[:, 1] = (batt + spec.battery_offset_mm) * 1e-3
+    if vehicle.roll_mass is None:
+        U[:, 2] = roll_mass * 1e-3
+    else:
+        U[:, 3] = roll_mass * 1e-3
+    U[:, 4] = np.radians(wing)
+    U[:-1] = 0.5 * (U[:-1] + U[1:])
+    return U
+
+
+def _wingtip_step(vehicle: Vehicle) -> float:
+    return float((vehicle.raw.get("actuators") or {}).get("wingtip", {}).get("step_deg", 0.1125))
+
+
+def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float) -> np.ndarray:
+    """True wingtip deflection from the reported step count, replaying the stepper's deterministic
+    missed-pulse accumulator (glider_sim.actuators.WingtipStepper): each executed pulse adds f, and each
+    time the sum reaches 1 a pulse is lost; the true position starts at the reported one."""
+    steps = np.round(reported / step_deg).astype(np.int64)
+    delta = np.diff(steps)
+    moves = np.flatnonzero(delta)
+    change = np.zeros(len(steps))
+    acc = 0.0
+    for i in moves:
+        done = int(abs(delta[i]))
+        acc += fraction * done
+        lost = int(acc + 1e-9)
+        acc = max(acc - lost, 0.0)
+        change[i + 1] = np.sign(delta[i]) * (done - lost)
+    return (steps[0] + np.cumsum(change)) * step_deg
+
+
+# ---- the kernel loop --------------------------------------------------------------------------
+
+@njit(cache=True)
+def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep, h_surf,
+                 surf_zone, out):
+    """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths)."""
+    x = np.zeros(12)
+    info = np.zeros(dyn.NINFO)
+    mode = dyn.FREE
+    cum = np.zeros(4)                   # through-water north, east; time free; ∫depth dt while free
+    r = 0
+    ok = True
+    for w in range(starts.shape[0]):
+        i0 = starts[w]
+        if chain[w] and np.all(np.isfinite(x)) and abs(x[3]) <= 2.1 and abs(x[4]) <= 1.5:
+            x[2] = x_init[w, 2]
+            x[5] = x_init[w, 5]
+        else:
+            x[:] = x_init[w]
+            mode = dyn.FREE
+            cum[:] = 0.0
+        for k in range(lengths[w]):
+            i = i0 + k
+            out[r, 0:6] = x[0:6]
+            out[r, 6] = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
+            out[r, 7] = mode
+            out[r, 8:12] = cum
+            r += 1
+            if k == lengths[w] - 1:
+                break
+            dt = t[i + 1] - t[i]
+            slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation is lightly damped
+            h = h_surf if (x[2] < surf_zone or slow) else h_deep
+            n0, e0, z0 = x[0], x[1], x[2]
+            resting = mode == dyn.RESTING
+            mode = dyn.advance(x, mode, t[i], dt, h, U[i], P, prof, dz, sb_n, sb_e, sb_d, info)
+            if not resting:
+                zm = 0.5 * (z0 + x[2])
+                cn, ce = dyn.water_current(P, prof, dz, max(zm, 0.0))
+                cum[0] += x[0] - n0 - cn * dt
+                cum[1] += x[1] - e0 - ce * dt
+                cum[2] += dt
+                cum[3] += zm * dt
+            if (not np.all(np.isfinite(x)) or abs(x[3]) > 2.1 or abs(x[4]) > 1.5
+                    or x[6] * x[6] + x[7] * x[7] + x[8] * x[8] > 9.0
+                    or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
+                # diverged, tumbling (|roll| > 120°, |pitch| > 86°, rates > 2 rad/s) or faster than 3 m/s:
+                # give up on this window
+                for kk in range(k + 1, lengths[w]):
+                    out[r + kk - k - 1, :] = np.nan
+                r += lengths[w] - k - 1
+                ok = False
+                break
+    return ok
+
+
+@dataclass
+class Windows:
+    starts: np.ndarray      # first row of each window
+    lengths: np.ndarray     # rows (consecutive windows share their boundary row)
+    phase: list             # phase of each window
+    chain: np.ndarray       # bool: continues the previous window
+
+    def subset(self, idx) -> "Windows":
+        idx = np.asarray(idx, int)
+        return Windows(self.starts[idx], self.lengths[idx], [self.phase[i] for i in idx],
+                       np.zeros(len(idx), bool))
+
+    def rows(self) -> np.ndarray:
+        return np.concatenate([np.arange(s, s + n) for s, n in zip(self.starts, self.lengths)])
+
+
+def make_windows(m: Measured, seg: Segments, window_s: float = WINDOW_S) -> Windows:
+    """Split every segment with data into windows of at most window_s, sharing boundary rows."""
+    starts, lengths, phases, chain = [], [], [], []
+    prev_end = -1
+    per = max(2, int(round(window_s / m.dt)))
+    for s in seg.segments:
+        a, b = s.i0, s.i1              # rows a..b-1
+        if b - a < 2:
+            continue
+        if a > 0 and prev_end == a - 1:
+            a -= 1                      # share the boundary row with the previous segment
+        k = a
+        while k < b - 1:
+            e = min(k + per, b - 1)
+            if b - 1 - e < per // 3:
+                e = b - 1
+            starts.append(k)
+            lengths.append(e - k + 1)
+            phases.append(s.phase)
+            chain.append(prev_end == k)
+            prev_end = e
+            k = e
+    return Windows(np.array(starts, int), np.array(lengths, int), phases, np.array(chain, bool))
+
+
+@dataclass
+class Context:
+    """Everything a hindcast needs that does not change between model evaluations."""
+    m: Measured
+    vehicle: Vehicle
+    seg: Segments
+    windows: Windows
+    prof: np.ndarray
+    dz: float
+    seabed: float
+    surf_zone: float
+    depth_ref: np.ndarray          # measured depth, locally smoothed (window starts, reference rows)
+    settled: np.ndarray            # rows whose actuators have been still for SETTLE_S (steady flight)
+    longitudinal: bool = False     # no battery position but pitch measured: steady longitudinal model
+    evaluations: int = 0
+    seconds_simulated: float = 0.0
+
+    def meas_state(self, i: int) -> np.ndarray:
+        """Initial state from the measurement at row i: depth, attitude; speed from the depth rate
+        and pitch (|ż|/|sin θ|, clamped), no angle of attack, no rates."""
+        m = self.m
+        x = np.zeros(12)
+        x[2] = self.depth_ref[i]
+        x[3] = math.radians(_nz(m.col("roll_deg")[i]))
+        x[4] = math.radians(_nz(m.col("pitch_deg")[i]))
+        x[5] = math.radians(_nz(m.col("heading_deg")[i]))
+        j = min(i + 1, len(m.t) - 1)
+        zdot = (self.depth_ref[j] - self.depth_ref[max(j - 1, 0)]) / m.dt
+        sp = m.col("speed_mps")[i]
+        x[6] = sp if np.isfinite(sp) else min(max(abs(zdot) / max(abs(math.sin(x[4])), 0.15), 0.05), 1.0)
+        return x
+
+
+def _nz(v: float) -> float:
+    return float(v) if np.isfinite(v) else 0.0
+
+
+def make_context(m: Measured, vehicle: Vehicle, seg: Segments, window_s: float = WINDOW_S) -> Context:
+    depth = _filled(m.col("depth_m"))
+    k = 5
+    ref = np.convolve(np.pad(depth, (k // 2, k // 2), mode="edge"), np.ones(k) / k, mode="valid")
+    max_depth = max(float(np.nanmax(depth)) * 1.25 + 50.0, 100.0)
+    prof, dz = environment_profile(m, vehicle, max_depth)
+    return Context(m, vehicle, seg, make_windows(m, seg, window_s), prof, dz, seabed_depth(m),
+                   vehicle.length_m + 2.0, ref, settled_rows(m),
+                   longitudinal=not m.has("battery_mm") and m.has("pitch_deg"))
+
+
+SETTLE_S = 60.0
+STILL = {"pump_cc": 50.0, "battery_mm": 8.0, "wingtip_deg": 5.0, "roll_mass_mm": 8.0}   # large moves (inflections)
+
+
+def settled_rows(m: Measured, settle_s: float = SETTLE_S) -> np.ndarray:
+    """True where no actuator has moved by more than STILL over the last settle_s and the attitude is
+    not oscillating: the dynamic channels compare (nearly) steady flight, since the transient after a
+    large move depends on actuator timing finer than the data's sample interval."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+    k = max(1, int(round(settle_s / m.dt)))
+    out = np.ones(len(m.t), bool)
+    for c, tol in STILL.items():
+        v = _filled(m.col(c))
+        origin = k // 2            # trailing window [i - k, i]
+        span = maximum_filter1d(v, k + 1, origin=origin) - minimum_filter1d(v, k + 1, origin=origin)
+        out &= span <= tol
+    return out & ~unsteady_rows(m) & ~tail_first_rows(m)
+
+
+def tail_first_rows(m: Measured, min_rate: float = 0.02) -> np.ndarray:
+    """Rows where the glider is not gliding nose-first: nose up while descending or nose down while
+    ascending (stalled at an inflection, sinking tail first). The quasi-steady hydrodynamic model
+    (Zhou 2012 §2.5.3) holds for nose-first glides only, so the dynamic channels skip these rows."""
+    depth = _filled(m.col("depth_m"))
+    pitch = _filled(m.col("pitch_deg"))
+    rate = np.gradient(depth, m.t) if len(depth) > 1 else np.zeros(len(depth))
+    return (np.abs(rate) > min_rate) & (np.sign(pitch) == np.sign(rate)) & (np.abs(pitch) > 3.0)
+
+
+UNSTEADY_DEG = 0.5
+
+
+def unsteady_rows(m: Measured, span_s: float = 60.0) -> np.ndarray:
+    """Rows inside an attitude oscillation: the 60 s running RMS of roll or pitch about its running
+    mean exceeds UNSTEADY_DEG and three times its median over the record. A hindcast started from samples cannot reproduce the phase of such an
+    oscillation (e.g. a growing lateral mode in climbs, wave action), so the dynamic channels skip it."""
+    k = max(3, int(round(span_s / m.dt)) | 1)
+    bad = np.zeros(len(m.t), bool)
+    for c in ("roll_deg", "pitch_deg"):
+        v = _filled(m.col(c))
+        if len(v) < k:
+            continue
+        pad = lambda a: np.pad(a, (k // 2, k // 2), mode="edge")
+        mean = np.convolve(pad(v), np.ones(k) / k, mode="valid")
+        hf = np.sqrt(np.convolve(pad((v - mean) ** 2), np.ones(k) / k, mode="valid"))
+        bad |= hf > max(UNSTEADY_DEG, 3.0 * float(np.median(hf)))
+    return bad
+
+
+@dataclass
+class Run:
+    """Simulated output of a set of windows (rows window-major), in true (not reading) units."""
+    windows: Windows
+    rows: np.ndarray               # data row of each output row
+    out: np.ndarray                # (n, NOUT)
+    ok: bool = True
+
+    def window_slices(self):
+        r = 0
+        for n in self.windows.lengths:
+            yield slice(r, r + n)
+            r += n
+
+
+def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray | None = None) -> Run:
+    """Run the kernel over `windows`; `init[w]` (12) overrides the measured initial state of unchained windows."""
+    m = ctx.m
+    U = kernel_inputs(m, ctx.vehicle, spec)
+    x_init = np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts) else np.zeros((0, 12))
+    if init is not None:
+        x_init = init.copy()
+        for w, s in enumerate(windows.starts):          # measured depth and heading always
+            x_init[w, 2] = ctx.depth_ref[s]
+            x_init[w, 5] = math.radians(_nz(m.col("heading_deg")[s]))
+    rows = windows.rows()
+    out = np.zeros((len(rows), NOUT))
+    sb = np.array([[ctx.seabed]])
+    if ctx.longitudinal:
+        ok = _run_longitudinal(ctx, spec, windows, U, out)
+    else:
+        try:
+            ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P, ctx.prof,
+                              ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE, ctx.surf_zone, out)
+        except (ZeroDivisionError, FloatingPointError):       # a model that cannot be integrated at all
+            out[:] = np.nan
+            ok = False
+    ctx.evaluations += 1
+    ctx.seconds_simulated += float(np.sum((windows.lengths - 1))) * m.dt
+    return Run(windows, rows, out, bool(ok))
+
+
+def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray, t: np.ndarray,
+                        iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Steady glide in the vertical plane driven by the measured pitch, as gliderflight's steady-state
+    model (Merckelbach et al. 2019, Eqs. 1-4; Zhou 2012 §2.7): θ = γ + α, tan|γ| = D/L with
+    D = (K_D0(1 + f t) + K_D α²)U², L = (K_L0 + K_L α)U², and the net buoyancy B balances them,
+    |B| = U²·sqrt(D² + L²)/U². Returns (depth rate ż, speed U); no glide (|θ| < 5° or B·θ < 0) gives NaN."""
+    kd0 = P[dyn.KD0] * (1.0 + P[dyn.DRAG_GROWTH] * t)
+    sign = np.where(buoyancy_n < 0.0, -1.0, 1.0)            # −1 descends (nose down), +1 climbs
+
+    def coefficients(a):                                     # |α| = a, α = −sign·a
+        return kd0 + P[dyn.KD] * a ** 2, np.maximum(np.abs(P[dyn.KL0] - sign * P[dyn.KL] * a), 1e-9)
+    lo, hi = np.zeros_like(theta), np.full_like(theta, 0.35)
+    for _ in range(iterations):                              # bisection on a + |θ| − atan(D/L) = 0
+        mid = 0.5 * (lo + hi)
+        drag, lift = coefficients(mid)
+        up = mid + np.abs(theta) - np.arctan(drag / lift) > 0.0
+        hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
+    a = 0.5 * (lo + hi)
+    drag, lift = coefficients(a)
+    gamma = sign * np.arctan(drag / lift)
+    speed = np.sqrt(np.abs(buoyancy_n) / np.hypot(lift, drag))
+    zdot = -speed * np.sin(gamma)
+    bad = (np.abs(theta) < math.radians(5.0)) | (np.sign(theta) != sign)
+    return np.where(bad, np.nan, zdot), np.where(bad, np.nan, speed)
+
+
+def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np.ndarray, out: np.ndarray) -> bool:
+    """Hindcast without the battery position: the steady longitudinal model driven by the measured
+    (true = measured − pitch bias) pitch; net buoyancy B = g(ρ·V − m) with V from the kernel's
+    displaced_volume (hull compressibility, thermal expansion, pump). Depth is the integral of ż
+    within each window; roll and heading are taken as measured (not modelled)."""
+    m, P = ctx.m, spec.P
+    depth = ctx.depth_ref
+    prof = np.array([dyn.profile_at(ctx.prof, ctx.dz, max(d, 0.0)) for d in depth])
+    vol = P[dyn.V0] * (1.0 - P[dyn.EPS] * prof[:, dyn.PROF_PRES]) * \
+        (1.0 + P[dyn.ALPHA_T] * (prof[:, dyn.PROF_TEMP] - P[dyn.T_REF])) + U[:, 0]
+    buoy = P[dyn.G] * (prof[:, dyn.PROF_RHO] * vol - P[dyn.MASS])
+    theta = np.radians(_filled(m.col("pitch_deg")) - spec.pitch_bias_deg)
+    zdot, speed = steady_longitudinal(theta, buoy, P, m.t - m.t[0])
+    r = 0
+    for s, n in zip(windows.starts, windows.lengths):
+        i = np.arange(s, s + n)
+        rate = np.nan_to_num(zdot[i])
+        z = depth[s] + np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(m.t[i]))])
+        out[r:r + n, 2] = np.where(np.isfinite(zdot[i]), z, np.nan)
+        out[r:r + n, 3] = np.radians(_filled(m.col("roll_deg"))[i])
+        out[r:r + n, 4] = theta[i]
+        out[r:r + n, 5] = np.radians(_filled(m.col("heading_deg"))[i])
+        out[r:r + n, 6] = speed[i]
+        r += n
+    return True
+
+
+# ---- residuals ----------------------------------------------------------------------------------
+
+@dataclass
+class Residuals:
+    """Per-channel residual vectors (model − measured) with the data row of each entry."""
+    values: dict = field(default_factory=dict)     # channel -> np.ndarray
+    rows: dict = field(default_factory=dict)       # channel -> data rows (position: row of the later fix)
+    model: dict = field(default_factory=dict)      # channel -> model values (reading space) for plots
+    window: dict = field(default_factory=dict)     # channel -> index of the window each entry comes from
+
+    def rmse(self) -> dict:
+        """RMS per channel over the rows the model reached (diverged windows are counted apart)."""
+        return {c: float(np.sqrt(np.nanmean(v ** 2))) for c, v in self.values.items() if np.isfinite(v).any()}
+
+    def diverged_fraction(self) -> float:
+        n = sum(len(v) for c, v in self.values.items() if c != "position")
+        bad = sum(int(np.sum(~np.isfinite(v))) for c, v in self.values.items() if c != "position")
+        return bad / n if n else 0.0
+
+
+def _wrap180(a):
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
+              position: "PositionBasis | None" = None) -> Residuals:
+    """Model-minus-measured residuals of a run (see the module docstring for the channels)."""
+    m = ctx.m
+    res = Residuals()
+    acc = {c: ([], [], [], []) for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth")}
+    meas = {"pitch": m.col("pitch_deg"), "roll": m.col("roll_deg"), "heading": m.col("heading_deg"),
+            "speed": m.col("speed_mps"), "depth": m.col("depth_m")}
+    burn = int(round(burn_in_s / m.dt))
+    SURFACE_SETTLE = max(burn, int(round(30.0 / m.dt)))     # heave settles after the depth re-set
+    for w, sl in enumerate(run.window_slices()):
+        rows = run.rows[sl]
+        o = run.out[sl]
+        k0 = min(burn, len(rows) - 1)          # a diverged window keeps its rows, as NaN (penalised)
+        rows_u, o_u = rows[k0:], o[k0:]
+        if len(rows_u) < 2:
+            continue
+        phase = run.windows.phase[w]
+        if phase == "surface" and ctx.longitudinal:
+            continue                    # the steady longitudinal model has no floating state
+        if phase == "surface":
+            rows_u, o_u = rows[min(SURFACE_SETTLE, len(rows) - 1):], o[min(SURFACE_SETTLE, len(rows) - 1):]
+            d = meas["depth"][rows_u]
+            ok = np.isfinite(d)
+            acc["surface_depth"][0].append((o_u[:, 2] + spec.depth_offset_m - d)[ok])
+            acc["surface_depth"][1].append(rows_u[ok])
+            acc["surface_depth"][2].append((o_u[:, 2] + spec.depth_offset_m)[ok])
+            acc["surface_depth"][3].append(np.full(int(ok.sum()), w))
+            continue
+        if phase == "rest":
+            continue
+        r0 = rows_u[0]
+        d_model = o_u[:, 2] - o_u[0, 2]
+        d_meas = meas["depth"][rows_u] - ctx.depth_ref[r0]
+        steady = ctx.settled[rows_u] & (ctx.depth_ref[rows_u] > ctx.surf_zone)
+        ok = np.isfinite(d_meas) & steady
+        ok[0] = False
+        r_depth = (d_model - d_meas)[ok]
+        acc["depth"][0].append(r_depth - (np.mean(r_depth) if len(r_depth) else 0.0))   # start depth is arbitrary
+        acc["depth"][1].append(rows_u[ok])
+        acc["depth"][2].append((ctx.depth_ref[r0] + d_model)[ok])
+        acc["depth"][3].append(np.full(int(ok.sum()), w))
+        for c, col, bias in (("pitch", 4, spec.pitch_bias_deg), ("roll", 3, 0.0)):
+            mod = np.degrees(o_u[:, col]) + bias
+            v = meas[c][rows_u]
+            ok = np.isfinite(v) & steady
+            acc[c][0].append((mod - v)[ok])
+            acc[c][1].append(rows_u[ok])
+            acc[c][2].append(mod[ok])
+            acc[c][3].append(np.full(int(ok.sum()), w))
+        h_model = np.degrees(o_u[:, 5] - o_u[0, 5])
+        hm = meas["heading"][rows_u]
+        if np.isfinite(hm[0]):
+            dh = _wrap180(hm - hm[0])
+            ok = np.isfinite(dh) & steady
+            ok[0] = False
+            r_head = _wrap180(h_model - dh)[ok]
+            acc["heading"][0].append(r_head - (np.mean(r_head) if len(r_head) else 0.0))   # start heading noise
+            acc["heading"][1].append(rows_u[ok])
+            acc["heading"][2].append((hm[0] + h_model)[ok] % 360.0)
+            acc["heading"][3].append(np.full(int(ok.sum()), w))
+        sp = meas["speed"][rows_u]
+        ok = np.isfinite(sp) & steady
+        if ok.any():
+            acc["speed"][0].append((o_u[:, 6] - sp)[ok])
+            acc["speed"][1].append(rows_u[ok])
+            acc["speed"][2].append(o_u[ok, 6])
+            acc["speed"][3].append(np.full(int(ok.sum()), w))
+    for c, (v, r, mod, win) in acc.items():
+        if v and sum(len(a) for a in v):
+            res.values[c] = np.concatenate(v)
+            res.rows[c] = np.concatenate(r)
+            res.model[c] = np.concatenate(mod)
+            res.window[c] = np.concatenate(win)
+    if position is not None and len(position.pairs):
+        pred = position.predict(spec)
+        # each pair scaled to a common POSITION_REF_M uncertainty: σ² = 2σ_gps² + (DR_FRACTION·distance)²
+        sigma = np.sqrt(2.0 * position.gps_sigma ** 2 + (DR_FRACTION * np.hypot(position.D[:, 0], position.D[:, 1])) ** 2)
+        res.values["position"] = ((pred - position.gps) * (POSITION_REF_M / sigma)[:, None]).ravel()
+        res.rows["position"] = np.repeat(position.rows, 2)
+        res.model["position"] = pred.ravel()
+    return res
+
+
+# ---- dead reckoning between GPS fixes ------------------------------------------------------------
+
+MIN_FIX_SPACING_S = 120.0
+DR_FRACTION = 0.05         # dead-reckoning resolution of the hindcast: 5 % of the distance flown (turning flight)
+POSITION_REF_M = 10.0      # position residuals are expressed at this common uncertainty
+MIN_PAIR_DISTANCE_M = 50.0 # fix pairs must span this much dead-reckoned travel through the water
+
+
+@dataclass
+class PositionBasis:
+    """What the position channel needs from a full run, per pair of consecutive GPS fixes:
+    through-water displacement D (north, east), time free T and ∫depth dt Z (both excluding seabed
+    rest). The current and the compass bias act analytically: Δ = Rot(−b)·D + c·T + s·Z, because a
+    uniform current does not change the water-relative motion (Fossen 2011 §10.3) and a compass bias
+    only rotates the heading the run was started from."""
+    pairs: np.ndarray              # (k, 2) fix indices
+    D: np.ndarray                  # (k, 2)
+    T: np.ndarray                  # (k,)
+    Z: np.ndarray                  # (k,)
+    gps: np.ndarray                # (k, 2) measured displacement north, east
+    rows: np.ndarray               # data row of the later fix
+    gps_sigma: float = 5.0         # GPS noise per axis, m (robust second differences of the fixes)
+
+    def predict(self, spec: ModelSpec) -> np.ndarray:
+        b = math.radians(spec.compass_bias_deg)
+        c, s = math.cos(b), math.sin(b)
+        dn = c * self.D[:, 0] + s * self.D[:, 1]      # heading ψ_true = ψ_read − b: rotate by −b
+        de = -s * self.D[:, 0] + c * self.D[:, 1]
+        ce, cn, se, sn = spec.current_en
+        return np.column_stack([dn + cn * self.T + sn * self.Z, de + ce * self.T + se * self.Z])
+
+
+def position_basis(ctx: Context, full: Run) -> PositionBasis:
+    m = ctx.m
+    if len(m.fix_t) < 2 or not full.ok:
+        return PositionBasis(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
+                             np.zeros(0, int))
+    # cumulative series on the run's (window-major, chained) rows; keep the last entry per data row
+    rows = full.rows
+    last = {}
+    for r, i in enumerate(rows):
+        last[i] = r
+    keys = np.array(sorted(last))
+    sel = np.array([last[i] for i in keys])
+    tt = m.t[keys]
+    cum = full.out[sel][:, 8:12]
+    chain_id = np.zeros(len(rows), int)      # fixes are only paired inside one chained stretch
+    cid, r = 0, 0
+    for w, n in enumerate(full.windows.lengths):
+        if not full.windows.chain[w]:
+            cid += 1
+        chain_id[r:r + n] = cid
+        r += n
+    cid_rows = chain_id[sel]
+    keep = [0]
+    for j in range(1, len(m.fix_t)):
+        if m.fix_t[j] - m.fix_t[keep[-1]] >= MIN_FIX_SPACING_S:
+            keep.append(j)
+    keep = np.array(keep)
+    ok = (m.fix_t[keep] >= tt[0]) & (m.fix_t[keep] <= tt[-1])
+    keep = keep[ok]
+    pairs, D, T, Z, G, R = [], [], [], [], [], []
+    for a, b in zip(keep[:-1], keep[1:]):
+        ia = min(np.searchsorted(tt, m.fix_t[a]), len(tt) - 1)
+        ib = min(np.searchsorted(tt, m.fix_t[b]), len(tt) - 1)
+        if cid_rows[ia] != cid_rows[ib]:
+            continue
+        ca = np.array([np.interp(m.fix_t[a], tt, cum[:, k]) for k in range(4)])
+        cb = np.array([np.interp(m.fix_t[b], tt, cum[:, k]) for k in range(4)])
+        d = cb - ca
+        if math.hypot(d[0], d[1]) < MIN_PAIR_DISTANCE_M:
+            continue            # fixes of one surfacing: the hindcast's drift at the surface is not resolved
+        pairs.append((a, b))
+        D.append(d[0:2])
+        T.append(d[2])
+        Z.append(d[3])
+        G.append((m.fix_north[b] - m.fix_north[a], m.fix_east[b] - m.fix_east[a]))
+        R.append(keys[ib])
+    if not pairs:
+        return PositionBasis(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
+                             np.zeros(0, int))
+    gps_sigma = 5.0
+    if len(m.fix_north) > 10:
+        d2 = np.concatenate([np.diff(m.fix_north, 2), np.diff(m.fix_east, 2)])
+        gps_sigma = max(float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0)), 2.0)
+    return PositionBasis(np.array(pairs), np.array(D), np.array(T), np.array(Z), np.array(G), np.array(R), gps_sigma)
+
+
+def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
+    """The full run as measured-data table rows (reading space; speed_mps = modelled speed through water)."""
+    m = ctx.m
+    last = {}
+    for r, i in enumerate(run.rows):
+        last[i] = r
+    rows = []
+    for i in sorted(last):
+        o = run.out[last[i]]
+        row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m, "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
+               "roll_deg": math.degrees(o[3]), "heading_deg": math.degrees(o[5]) % 360.0,
+               "north_m": o[0], "east_m": o[1], "speed_mps": o[6]}
+        for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "density_kgm3", "temperature_c",
+                  "salinity_psu"):
+            row[c] = m.col(c)[i]
+        rows.append(row)
+    return rows

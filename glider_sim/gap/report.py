@@ -1,0 +1,217 @@
+"""Steps 6-8: write DIR/vehicle_updated.yaml, DIR/report.md with PNG plots, and the JSON summary."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import hindcast as hc
+
+PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before", "gap_after",
+               "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before", "diverged_fraction_after", "noise_floor", "units", "calibration", "updated_vehicle",
+               "verdict", "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable", "unmeasured_inputs", "segments",
+               "model_evaluations", "simulated_s", "seconds", "locate_before", "locate_after")
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return None if not math.isfinite(float(obj)) else float(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def summary(result: dict, out_dir: str | Path | None = None) -> dict:
+    """The JSON object of `--json` (updated_vehicle is the path of the YAML written, if any)."""
+    out = {k: result.get(k) for k in PUBLIC_KEYS}
+    if out_dir is not None:
+        out["updated_vehicle"] = str(Path(out_dir) / "vehicle_updated.yaml")
+        out["report"] = str(Path(out_dir) / "report.md")
+    return _clean(out)
+
+
+def write(result: dict, out_dir: str | Path, title: str = "Model-gap report") -> dict:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "vehicle_updated.yaml", "w") as fh:
+        fh.write(f"# written by glider-sim gap: {result['verdict']}\n")
+        yaml.safe_dump(_clean(result["updated_vehicle"]), fh, sort_keys=False)
+    plots = _plots(result, out)
+    (out / "report.md").write_text(_markdown(result, plots, title))
+    with open(out / "summary.json", "w") as fh:
+        json.dump(summary(result, out), fh, indent=1)
+    return summary(result, out)
+
+
+def _fmt(v, unit=""):
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        a = abs(v)
+        s = f"{v:.3g}" if (a >= 1e-3 or a == 0) else f"{v:.3e}"
+        return s + (f" {unit}" if unit else "")
+    return str(v)
+
+
+def _markdown(r: dict, plots: list, title: str) -> str:
+    ctx: hc.Context = r["_ctx"]
+    m = ctx.m
+    U = r["units"]
+    L = [f"# {title}", "", f"**Verdict:** {r['verdict']}", ""]
+    L += ["## Data", "",
+          f"- source: `{m.source}` ({m.meta.get('source', '')})",
+          f"- {len(m.t)} rows at {m.dt:.3g} s, {(m.t[-1] - m.t[0]) / 3600:.2f} h; GPS fixes: {len(m.fix_t)}",
+          "- segments: " + ", ".join(f"{k} {v}" for k, v in r["segments"].items()),
+          f"- hindcast windows: {len(ctx.windows.starts)} (≤ {hc.WINDOW_S:.0f} s, re-initialised from the measured "
+          f"depth and heading; dynamic channels use steady rows only)",
+          "- channels measured: " + ", ".join(c for c in ("depth_m", "pitch_deg", "roll_deg", "heading_deg",
+                                                          "pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm",
+                                                          "density_kgm3", "temperature_c", "speed_mps",
+                                                          "altitude_m") if m.has(c)),
+          ""]
+    if r["calibration"]:
+        L += ["## Calibration (`--calibrate`)", "", "| parameter | input | fitted |", "|---|---|---|"]
+        P0 = ctx.vehicle.param_vector()
+        from .search import CALIBRATION
+        for name, value in r["calibration"].items():
+            L.append(f"| {name} | {_fmt(float(P0[CALIBRATION[name][0]]))} | {_fmt(value)} |")
+        L.append("")
+    L += ["## Named effects", ""]
+    if r["named_effects"]:
+        L += ["| effect | parameters (± 1σ) | ΔIC | residual explained |", "|---|---|---|---|"]
+        for n in r["named_effects"]:
+            ps = ", ".join(f"{k} = {_fmt(v)}" + (f" ± {_fmt(n['stderr'][k])}" if k in n["stderr"] else "")
+                           for k, v in n["params"].items() if k in n["stderr"])
+            ex = ", ".join(f"{c} {100 * v:.0f}%" for c, v in n["evidence"]["explained_fraction"].items())
+            L.append(f"| `{n['name']}` | {ps} | {n['evidence']['delta_ic']:.1f} | {ex} |")
+            for a in n["equivalent_alternatives"]:
+                L.append(f"| ↳ equivalent: `{a['name']}` | {a['params']} | {a['delta_ic']:.1f} | not separable on this data |")
+        L.append("")
+    else:
+        L += ["None.", ""]
+    L += ["## Gap before and after", "",
+          "| channel | floor | RMSE before | RMSE after | gap shrink |", "|---|---|---|---|---|"]
+    for c, v in r["rmse_before"].items():
+        s = r["gap_shrink_per_channel"].get(c)
+        L.append(f"| {c} [{U.get(c, '')}] | {_fmt(r['noise_floor'].get(c))} | {_fmt(v)} | "
+                 f"{_fmt(r['rmse_after'].get(c))} | {'–' if s is None else f'{100 * s:.0f}%'} |")
+    L += ["", f"Total gap shrink (RMS above the floor, in floor units, over all channels): "
+              f"**{100 * r['gap_shrink']:.0f}%**.", ""]
+    if r["diverged_fraction_before"] or r["diverged_fraction_after"]:
+        L += [f"Hindcast rows lost to a diverging model (window abandoned, RMSE over the rest): before "
+              f"{100 * r['diverged_fraction_before']:.0f}%, after {100 * r['diverged_fraction_after']:.0f}%.", ""]
+    if r.get("rmse_after_calibration"):
+        L += ["RMSE after calibration only: " + ", ".join(f"{c} {_fmt(v)}" for c, v in r["rmse_after_calibration"].items()), ""]
+    L += ["## Where the model and the data disagree (before)", "",
+          "Depth and heading are analysed as rates (per minute). Correlations are Pearson's r.", ""]
+    L += _locate_table(r["locate_before"])
+    if r["residual_shape"]:
+        L += ["## Unexplained residual: its shape", "",
+              "Sparse fit (orthogonal matching pursuit) on generic terms; standardised regressors.", ""]
+        for s in r["residual_shape"]:
+            terms = ", ".join(f"{t['coefficient']:+.3g}·{t['term']}" for t in s["terms"])
+            L.append(f"- **{s['channel']}**{' rate' if s.get('unit') else ''}: {terms} "
+                     f"(explains {100 * s['explained']:.0f}% of its variance)")
+        L.append("")
+    if r["ambiguous"]:
+        L += ["## Ambiguity", ""]
+        for a in r["ambiguous"]:
+            L.append(f"- `{a['chosen']}` and {', '.join(f'`{e}`' for e in a['equivalent'])} explain the data about "
+                     f"equally well (ΔIC {a['delta_ic']}); the data do not separate them.")
+        L.append("")
+    if r["unmeasured_inputs"]:
+        L += ["## Inputs not measured", "", "Held at neutral (0) in the hindcast: " +
+              ", ".join(f"`{c}`" for c in r["unmeasured_inputs"]) + ". A gap they cause may be mistaken for an effect.", ""]
+    if r["not_testable"]:
+        L += ["## Effects this dataset cannot show", ""]
+        L += [f"- `{k}`: {v}" for k, v in r["not_testable"].items()]
+        L.append("")
+    L += ["## Search log", "", "ΔIC of the best candidates in each greedy round (negative = better).", ""]
+    for i, rnd in enumerate(r["search_log"], 1):
+        top = sorted(rnd, key=lambda t: t["delta_ic"])[:5]
+        L.append(f"- round {i}: " + "; ".join(f"`{t['name']}` {t['delta_ic']:.1f}{' ✓' if t['passes'] else ''}"
+                                               for t in top))
+    L += ["", f"{r['model_evaluations']} model evaluations ({r['simulated_s'] / 3600:.1f} h simulated) "
+              f"in {r['seconds']:.1f} s.", ""]
+    if plots:
+        L += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
+    return "\n".join(L)
+
+
+def _locate_table(loc: dict) -> list:
+    L = []
+    for c, e in loc.items():
+        if c == "position":
+            L.append(f"- **position** (GPS pairs {e['pairs']}): RMSE {_fmt(e['rmse'])} m, mean north "
+                     f"{_fmt(e['mean_north'])} m, mean east {_fmt(e['mean_east'])} m")
+            continue
+        unit = e.get("unit", "")
+        ph = ", ".join(f"{p} {_fmt(v['rmse'])} (mean {_fmt(v['mean'])})" for p, v in e["by_phase"].items())
+        dp = ", ".join(f"{b}: {_fmt(v['mean'])}" for b, v in e["by_depth"].items())
+        co = ", ".join(f"{k} {v:+.2f}" for k, v in sorted(e["correlation"].items(), key=lambda kv: -abs(kv[1])))
+        L.append(f"- **{c}{' rate ' + unit if unit else ''}**: RMSE {_fmt(e['rmse'])}, mean {_fmt(e['mean'])}; "
+                 f"by phase: {ph}; mean by depth: {dp}; correlation: {co}")
+    return L + [""]
+
+
+def _plots(r: dict, out: Path) -> list:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ctx: hc.Context = r["_ctx"]
+    m = ctx.m
+    names = []
+    series = [("depth_m", "depth [m]"), ("pitch_deg", "pitch [deg]"), ("roll_deg", "roll [deg]"),
+              ("heading_deg", "heading [deg]")]
+    series = [s for s in series if m.has(s[0])]
+    fig, axes = plt.subplots(len(series), 1, figsize=(10, 2.2 * len(series)), sharex=True, squeeze=False)
+    th = (m.t - m.t[0]) / 3600.0
+    for ax, (col, label) in zip(axes[:, 0], series):
+        ax.plot(th, m.col(col), ".", ms=1.5, color="0.4", label="measured")
+        for key, color, name in (("_table_before", "tab:red", "model before"), ("_table_after", "tab:blue", "model after")):
+            tab = r.get(key)
+            if tab:
+                tt = (np.array([row["time_s"] for row in tab]) - m.t[0]) / 3600.0
+                y = np.array([row[col] for row in tab], float)
+                if col == "heading_deg":                  # no lines across the 360/0 wrap
+                    y[np.abs(np.diff(y, prepend=y[0])) > 180.0] = np.nan
+                ax.plot(tt, y, "-", lw=0.8, color=color, label=name)
+        ax.set_ylabel(label)
+        if col == "depth_m":
+            ax.invert_yaxis()
+    axes[0, 0].legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("time [h]")
+    fig.suptitle("Measured vs hindcast (windows re-initialised from the measured state)")
+    fig.tight_layout()
+    fig.savefig(out / "hindcast.png", dpi=80)
+    plt.close(fig)
+    names.append("hindcast.png")
+    chans = [c for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth") if c in r["_res_before"].values]
+    if chans:
+        fig, axes = plt.subplots(len(chans), 2, figsize=(10, 2.0 * len(chans)), squeeze=False)
+        for i, c in enumerate(chans):
+            for res, color, name in ((r["_res_before"], "tab:red", "before"), (r["_res_after"], "tab:blue", "after")):
+                if c not in res.values:
+                    continue
+                rows, v = res.rows[c], res.values[c]
+                axes[i, 0].plot(v, ctx.depth_ref[rows], ".", ms=1.5, color=color, label=name)
+                axes[i, 1].plot((m.t[rows] - m.t[0]) / 3600.0, v, ".", ms=1.5, color=color, label=name)
+            axes[i, 0].invert_yaxis()
+            axes[i, 0].set_ylabel("depth [m]")
+            axes[i, 0].set_xlabel(f"{c} residual [{r['units'][c]}]")
+            axes[i, 1].set_ylabel(f"{c} [{r['units'][c]}]")
+        axes[0, 1].legend(fontsize=7)
+        axes[-1, 1].set_xlabel("time [h]")
+        fig.suptitle("Residual (model − measured) vs depth and vs time")
+        fig.tight_layout()
+        fig.savefig(out / "residuals.png", dpi=80)
+        plt.close(fig)
+        names.append("residuals.png")
+    return names

@@ -1,0 +1,511 @@
+"""Steps 3 and 5: calibration of baseline parameters and the greedy search over the effect library.
+
+Every candidate is fitted with scipy.optimize.least_squares through the hindcast. Candidates are
+compared with an information criterion in which each residual channel keeps its own unknown
+variance (Gaussian profile likelihood, Schwarz 1978 BIC):
+
+    IC = Σ_c n_c · ln(RSS_c / n_c) + k · ln(Σ_c n_c),
+
+with n_c the *effective* sample size of channel c: one per hindcast window (or GPS pair), since the
+model errors are correlated inside a window. An effect is named only if
+  (1) ΔIC < −IC_THRESHOLD = −6 (strong evidence, Kass & Raftery 1995: 2 ln B > 6),
+  (2) it removes at least EXPLAIN_MIN of the excess over the noise floor on a channel with a
+      significant gap (RMS > GAP_FACTOR × floor), and
+  (3) its parameters are at least DETECT_SIGMA standard errors away from zero.
+A runner-up that does nearly as well (ΔIC within AMBIGUITY_IC) by changing the residuals in the same
+way (cosine of the two residual changes > AMBIGUITY_COS) is observationally equivalent: both are
+reported as ambiguous instead of one being named.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .. import dynamics as dyn
+from ..config import ConfigError
+from . import hindcast as hc
+
+IC_THRESHOLD = 6.0
+GAP_FACTOR = 1.5
+EXPLAIN_MIN = 0.5
+DETECT_SIGMA = 4.0
+AMBIGUITY_IC = 4.0
+AMBIGUITY_COS = 0.9            # ... and their changes to the residual point the same way
+IRLS_PASSES = 2
+FIT_BUDGET_S = 7200.0          # simulated seconds per fit-run evaluation (window subset)
+
+# Hindcast resolution floor per channel, measured on clean synthetic data with realistic noise
+# (test_gap_hidden.py: Slocum yos at 5 s rows): below this a residual is not a model gap.
+RESOLUTION = {"depth": 0.05, "pitch": 0.12, "roll": 0.15, "heading": 1.0, "speed": 0.01,
+              "surface_depth": 0.03, "position": 10.0}
+LONGITUDINAL_RESOLUTION = {"depth": 0.3}   # steady longitudinal model (no transients): clean synthetic data
+UNITS = {"depth": "m", "pitch": "deg", "roll": "deg", "heading": "deg", "speed": "m/s",
+         "surface_depth": "m", "position": "m"}
+
+
+@dataclass
+class Candidate:
+    """One searchable effect: which parameters are fitted, their scale (a typical detectable size),
+    bounds, and whether the hindcast must re-simulate ('dynamic') or the effect acts on the outputs
+    only ('analytic': sensor offsets, current, compass)."""
+    name: str
+    params: tuple
+    scale: tuple
+    lower: tuple
+    upper: tuple
+    kind: str
+    fixed: dict = field(default_factory=dict)
+    x0: tuple | None = None
+    discrete: bool = False          # the exact model is a staircase in the parameter (grid refinement)
+
+    def effects(self, x) -> dict:
+        from ..effects import REGISTRY, REQUIRED
+        defaults = {k: v for k, v in REGISTRY[self.name].params.items() if v is not REQUIRED}
+        return {self.name: {**defaults, **self.fixed, **{p: float(v) for p, v in zip(self.params, x)}}}
+
+
+CANDIDATES = [
+    Candidate("hull_compressibility", ("epsilon_per_pa",), (1e-10,), (-5e-9,), (5e-9,), "dynamic"),
+    Candidate("thermal_expansion", ("alpha_per_k", "t_ref_c"), (2e-5, 5.0), (-1e-3, -5.0), (1e-3, 40.0), "dynamic"),
+    Candidate("ocean_current", ("east_mps", "north_mps"), (0.05, 0.05), (-2.0, -2.0), (2.0, 2.0), "analytic"),
+    Candidate("cg_lateral_offset", ("y_mm",), (1.0,), (-50.0,), (50.0,), "dynamic"),
+    Candidate("battery_position_bias", ("mm",), (1.0,), (-50.0,), (50.0,), "dynamic"),
+    Candidate("pump_volume_bias", ("cc",), (10.0,), (-500.0,), (500.0,), "dynamic"),
+    Candidate("drag_growth", ("cd0_fraction_per_day",), (0.2,), (-0.9,), (50.0,), "dynamic"),
+    Candidate("net_mass_error", ("g",), (10.0,), (-2000.0,), (2000.0,), "dynamic"),
+    Candidate("pressure_sensor_offset", ("m",), (0.1,), (-20.0,), (20.0,), "analytic"),
+    Candidate("pitch_sensor_bias", ("deg",), (0.5,), (-20.0,), (20.0,), "analytic"),
+    Candidate("compass_bias", ("deg",), (2.0,), (-45.0,), (45.0,), "analytic"),
+    Candidate("wingtip_missed_steps", ("fraction",), (0.1,), (0.0,), (0.95,), "dynamic", x0=(0.05,),
+              discrete=True),
+]
+CANDIDATE = {c.name: c for c in CANDIDATES}
+
+# --calibrate names: baseline vehicle parameters (kernel parameter index, YAML location, fit mode)
+CALIBRATION = {
+    "K_D0": (dyn.KD0, ("hydrodynamics", "K_D0"), "factor"),      # parasitic drag
+    "K_D": (dyn.KD, ("hydrodynamics", "K_D"), "factor"),         # induced drag
+    "K_L": (dyn.KL, ("hydrodynamics", "K_L"), "factor"),         # lift slope
+    "K_M": (dyn.KM, ("hydrodynamics", "K_M"), "factor"),         # pitch moment slope
+    "K_M0": (dyn.KM0, ("hydrodynamics", "K_M0"), "offset"),      # pitch moment at zero AoA
+    "neutral_volume_m3": (dyn.V0, ("neutral_volume_m3",), "volume"),   # net mass/volume (ballasting)
+}
+AUTO_CALIBRATION = ("K_D0", "neutral_volume_m3", "K_L")
+
+
+def parse_calibrate(text: str | None) -> tuple:
+    if not text:
+        return ()
+    names = []
+    for name in (n.strip() for n in text.split(",")):
+        if not name:
+            continue
+        if name == "auto":
+            names.extend(AUTO_CALIBRATION)
+        elif name in CALIBRATION:
+            names.append(name)
+        else:
+            raise ConfigError("--calibrate", name, f"unknown parameter (known: auto, {', '.join(CALIBRATION)})")
+    return tuple(dict.fromkeys(names))
+
+
+def progress(iterable, desc: str, total: int | None = None, enabled: bool = True):
+    """tqdm progress bar on stderr (silent when not enabled)."""
+    if not enabled:
+        return iterable
+    from tqdm import tqdm
+    return tqdm(iterable, desc=desc, total=total, file=sys.stderr, leave=False, dynamic_ncols=True)
+
+
+# ---- the objective ------------------------------------------------------------------------------
+
+class Evaluator:
+    """Residuals for a given effects mapping, with the fit runs cached by their dynamic parameters."""
+
+    def __init__(self, ctx: hc.Context, overrides: dict | None = None, fit_budget_s: float = FIT_BUDGET_S):
+        self.ctx = ctx
+        self.overrides = dict(overrides or {})
+        self.fit_budget_s = fit_budget_s
+        self.smooth_wingtip = False
+        self._cache: dict = {}
+        self.reference(())
+
+    def spec(self, effects: dict) -> hc.ModelSpec:
+        spec = hc.model_spec(self.ctx.vehicle, effects, self.overrides)
+        spec.wingtip_smooth = self.smooth_wingtip
+        spec.pitch_drives = self.ctx.longitudinal
+        return spec
+
+    def reference(self, effects) -> None:
+        """Full (chained) run with `effects`: position basis, window initial states, fit windows."""
+        effects = dict(effects)
+        ctx = self.ctx
+        spec = self.spec(effects)
+        self.full = hc.simulate(ctx, spec, ctx.windows)
+        self.basis = hc.position_basis(ctx, self.full)
+        w = ctx.windows
+        finite = [bool(np.all(np.isfinite(self.full.out[sl]))) for sl in self.full.window_slices()]
+        # windows the reference model cannot fly (diverged) are left out of the fits
+        flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i]]
+        self.dropped_windows = sum(1 for i, p in enumerate(w.phase) if p in ("dive", "climb") and not finite[i])
+        ref = hc.residuals(ctx, self.full, spec, 0.0)       # surface channel: from the full run (see residuals)
+        self._surface = (ref.values.get("surface_depth"), ref.rows.get("surface_depth"),
+                         ref.model.get("surface_depth"), spec.depth_offset_m)
+        dur = np.array([(w.lengths[i] - 1) * ctx.m.dt for i in flying])
+        step = max(1, int(math.ceil(dur.sum() / self.fit_budget_s))) if len(dur) else 1
+        chosen = flying[::step] if step > 1 else flying
+        self.fit_windows = w.subset(chosen)
+        r0 = np.concatenate([[0], np.cumsum(w.lengths)])
+        self.fit_init = np.array([self._full_state(r0[i]) for i in chosen]) if chosen else np.zeros((0, 12))
+        self._cache.clear()
+
+    def _full_state(self, r: int, row: int | None = None) -> np.ndarray:
+        o = self.full.out[r]
+        if not np.all(np.isfinite(o)):          # the reference diverged here: start from the measurement
+            return self.ctx.meas_state(self.full.rows[r])
+        x = np.zeros(12)
+        x[0:6] = o[0:6]
+        x[6] = o[6]
+        return x
+
+    def residuals(self, effects: dict, full: bool = False) -> hc.Residuals:
+        spec = self.spec(effects)
+        if full:
+            run = self.last_full_run = hc.simulate(self.ctx, spec, self.ctx.windows)
+            return hc.residuals(self.ctx, run, spec, 0.0, hc.position_basis(self.ctx, run))
+        key = spec.dynamic_key
+        run = self._cache.get(key)
+        if run is None:
+            run = hc.simulate(self.ctx, spec, self.fit_windows, self.fit_init)
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = run
+        res = hc.residuals(self.ctx, run, spec, hc.BURN_IN_S, self.basis)
+        v, rows, model, off = self._surface
+        if v is not None and len(v):
+            # the floating depth comes from the reference run, with this spec's pressure-sensor zero
+            d = spec.depth_offset_m - off
+            res.values["surface_depth"], res.rows["surface_depth"], res.model["surface_depth"] = v + d, rows, model + d
+        return res
+
+
+def high_frequency_rms(ctx: hc.Context, res: hc.Residuals) -> dict:
+    """High-frequency misfit of each residual channel, RMS(Δ²r)/√6 over consecutive rows (= σ for white
+    noise): the part no smooth physical term can take up (noise, unresolved oscillations such as a
+    growing lateral mode in climbs). Ramps and offsets, which effects produce, have no second difference."""
+    out = {}
+    for c, v in res.values.items():
+        if c == "position" or len(v) < 5:
+            continue
+        rows, win = res.rows[c], res.window.get(c, np.zeros(len(v), int))
+        ok = ((rows[2:] - rows[1:-1] == 1) & (rows[1:-1] - rows[:-2] == 1)
+              & (win[2:] == win[:-2]))                    # three consecutive rows of one window
+        d2 = np.diff(v, 2)[ok]
+        d2 = d2[np.isfinite(d2)]
+        if len(d2) >= 5:
+            out[c] = float(np.sqrt(np.mean(d2 ** 2) / 6.0))
+    return out
+
+
+def noise_floor(ctx: hc.Context, res: hc.Residuals | None = None, basis=None) -> dict:
+    """Per-channel floor: the largest of the measurement noise (robust second-difference estimate,
+    σ = 1.4826·MAD(Δ²x)/√6), the high-frequency part of the nominal residual (high_frequency_rms)
+    and the hindcast resolution RESOLUTION."""
+    m = ctx.m
+
+    def sd2(v):
+        d2 = np.diff(v, 2)                   # NaN wherever a triple of consecutive rows is incomplete
+        d2 = d2[np.isfinite(d2)]
+        if len(d2) < 5:
+            return 0.0
+        return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
+    under = ctx.settled & (ctx.depth_ref > ctx.surf_zone)
+    est = {"depth": math.sqrt(2.0) * sd2(np.where(under, m.col("depth_m"), np.nan)),
+           "pitch": sd2(np.where(under, m.col("pitch_deg"), np.nan)),
+           "roll": sd2(np.where(under, m.col("roll_deg"), np.nan)),
+           "heading": math.sqrt(2.0) * sd2(np.where(under, np.degrees(np.unwrap(np.radians(
+               np.nan_to_num(m.col("heading_deg"))))), np.nan)),
+           "speed": sd2(np.where(under, m.col("speed_mps"), np.nan)),
+           "surface_depth": sd2(np.where(ctx.seg.phase == "surface", m.col("depth_m"), np.nan))}
+    hf = high_frequency_rms(ctx, res) if res is not None else {}
+    resolution = dict(RESOLUTION, **(LONGITUDINAL_RESOLUTION if ctx.longitudinal else {}))
+    return {c: max(est.get(c, 0.0), hf.get(c, 0.0), resolution[c]) for c in resolution}
+
+
+def effective_n(res: hc.Residuals, ctx: hc.Context) -> dict:
+    """Independent pieces per channel: distinct windows (GPS pairs for position) it has rows in."""
+    win_of_row = np.zeros(len(ctx.m.t), int)
+    for w, (s, n) in enumerate(zip(ctx.windows.starts, ctx.windows.lengths)):
+        win_of_row[s:s + n] = w
+    out = {}
+    for c, rows in res.rows.items():
+        out[c] = max(len(rows) // 2, 1) if c == "position" else max(len(np.unique(win_of_row[rows])), 1)
+    return out
+
+
+def info_criterion(rss: dict, n_eff: dict, n_rows: dict, k: int) -> float:
+    """Σ_c n_c ln(RSS_c/N_c) + k ln(Σ n_c): per-channel unknown variance, effective sample sizes."""
+    total = 0.0
+    for c, r in rss.items():
+        total += n_eff[c] * math.log(max(r / n_rows[c], 1e-300))
+    return total + k * math.log(max(sum(n_eff.values()), 2))
+
+
+@dataclass
+class Fit:
+    name: str
+    params: dict
+    stderr: dict
+    ic: float
+    rss: dict
+    nfev: int
+    x: np.ndarray = None
+    ok: bool = True
+    vec: np.ndarray = None
+
+
+class Search:
+    """The greedy effect search on one dataset."""
+
+    def __init__(self, ev: Evaluator, floors: dict, show_progress: bool = False):
+        self.ev, self.floors, self.show = ev, floors, show_progress
+        self.refresh({})
+        self.log: list = []
+
+    def refresh(self, effects: dict) -> None:
+        """Channel layout and effective sample sizes of the current fit windows."""
+        base = self.ev.residuals(effects)
+        self.channels = sorted(base.values)
+        self.n_rows = {c: len(base.values[c]) for c in self.channels}
+        self.n_eff = effective_n(base, self.ev.ctx)
+
+    def rss(self, res: hc.Residuals) -> dict:
+        return {c: float(np.sum(np.nan_to_num(res.values[c], nan=1e3) ** 2)) for c in self.channels}
+
+    def vector(self, res: hc.Residuals, weights: dict) -> np.ndarray:
+        return np.concatenate([np.nan_to_num(res.values[c], nan=1e3) * weights[c] for c in self.channels])
+
+    def weights(self, res: hc.Residuals) -> dict:
+        """Channel weights for least squares: 1/RMS_c (at least the floor), scaled to the effective
+        sample size, so that each channel enters as in the profile likelihood."""
+        out = {}
+        for c in self.channels:
+            v = np.nan_to_num(res.values[c], nan=1e3)
+            rms = max(float(np.sqrt(np.mean(v ** 2))), self.floors[c])
+            out[c] = math.sqrt(self.n_eff[c] / self.n_rows[c]) / rms
+        return out
+
+    def gap_channels(self, res: hc.Residuals) -> list:
+        rms = res.rmse()
+        return [c for c in self.channels if rms.get(c, 0.0) > GAP_FACTOR * self.floors[c]]
+
+    def excess(self, res: hc.Residuals) -> dict:
+        rms = res.rmse()
+        return {c: max(rms[c] ** 2 - self.floors[c] ** 2, 0.0) for c in self.channels}
+
+    def fit(self, fixed_effects: dict, cands: list, x0=None, weights=None, quick: bool = False) -> Fit:
+        """Fit the parameters of `cands` (a list of Candidates) jointly, `fixed_effects` held."""
+        x0 = np.concatenate([np.array(c.x0 if c.x0 else [0.0] * len(c.params), float) for c in cands]) \
+            if x0 is None else np.asarray(x0, float)
+        scale = np.concatenate([c.scale for c in cands])
+        lo = np.concatenate([c.lower for c in cands])
+        hi = np.concatenate([c.upper for c in cands])
+        if any(c.name == "thermal_expansion" for c in cands) and x0 is not None:
+            j = self._offset(cands, "thermal_expansion") + 1
+            if x0[j] == 0.0:
+                x0[j] = float(np.nanmean(self.ev.ctx.m.col("temperature_c")))
+        x0 = np.clip(x0, lo + 1e-12 * scale, hi - 1e-12 * scale)
+        w = weights or self.weights(self.ev.residuals(fixed_effects))
+
+        def effects_of(x):
+            eff = dict(fixed_effects)
+            i = 0
+            for c in cands:
+                eff.update(c.effects(x[i:i + len(c.params)]))
+                i += len(c.params)
+            return eff
+
+        def fun(z):                     # scaled variables: z = x / scale
+            return self.vector(self.ev.residuals(effects_of(z * scale)), w)
+        z = x0 / scale
+        self.ev.smooth_wingtip = any(c.discrete for c in cands)
+        passes, nfev = (1, 5) if quick else (IRLS_PASSES, 30)
+        change = 0.0
+        try:
+            for _ in range(passes):    # iteratively reweighted: weights at the solution (profile likelihood)
+                sol = least_squares(fun, z, bounds=(lo / scale, hi / scale), diff_step=1e-2, max_nfev=nfev,
+                                    xtol=1e-4, ftol=1e-6)
+                if quick:
+                    break
+                w_new = self.weights(self.ev.residuals(effects_of(sol.x * scale)))
+                change = max(abs(math.log(w_new[c] / w[c])) for c in w)
+                z, w = sol.x, w_new
+                if change < 0.2:
+                    break
+            sol = least_squares(fun, z, bounds=(lo / scale, hi / scale), diff_step=1e-2, max_nfev=30,
+                                xtol=1e-4, ftol=1e-6) if change >= 0.2 else sol
+        except (ValueError, FloatingPointError):
+            self.ev.smooth_wingtip = False
+            return Fit(",".join(c.name for c in cands), {}, {}, math.inf, {}, 0, x0, ok=False)
+        self.ev.smooth_wingtip = False
+        sol.x = sol.x * scale
+        sol.jac = sol.jac / scale
+        grid_se = None
+        if len(cands) == 1 and cands[0].discrete and not quick:
+            sol.x = self._grid_refine(fixed_effects, cands[0], sol.x, w, effects_of)
+            grid_se = self.grid_width / math.sqrt(12.0)       # uniform over the staircase step
+        res = self.ev.residuals(effects_of(sol.x))
+        rss = self.rss(res)
+        k = len(sol.x)
+        ic = info_criterion(rss, self.n_eff, self.n_rows, k)
+        # stderr: (JᵀJ)⁻¹ s², s² from the weighted residual over the effective sample size
+        J = sol.jac
+        n_eff_total = sum(self.n_eff.values())
+        s2 = float(np.sum(sol.fun ** 2)) / max(n_eff_total - k, 1)
+        try:
+            # var = Σ_i V_ji² / s_i² · s²: an unresolved direction (s_i ≈ 0) gets an infinite error, not zero
+            _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+            resolved = sv > 1e-9 * max(sv.max(), 1e-300)
+            inv = np.full(len(sv), np.inf)
+            inv[resolved] = 1.0 / sv[resolved] ** 2
+            load = Vt.T ** 2
+            with np.errstate(invalid="ignore"):
+                se = np.sqrt(np.sum(np.where(load > 1e-12, load * inv, 0.0), axis=1) * s2)
+        except np.linalg.LinAlgError:
+            se = np.full(k, np.inf)
+        if grid_se is not None:
+            se = np.array([grid_se])
+        params, stderr = {}, {}
+        i = 0
+        for c in cands:
+            params.update(c.effects(sol.x[i:i + len(c.params)]))
+            stderr[c.name] = {p: float(v) for p, v in zip(c.params, se[i:i + len(c.params)])}
+            i += len(c.params)
+        fit = Fit(",".join(c.name for c in cands), params, stderr, ic, rss, int(sol.nfev), sol.x)
+        fit.vec = self.normalised(res)
+        return fit
+
+    def normalised(self, res: hc.Residuals) -> np.ndarray:
+        """Residuals in floor units, channels concatenated (for comparing what two fits explain)."""
+        return np.concatenate([np.nan_to_num(res.values[c], nan=1e3) / self.floors[c] for c in self.channels])
+
+    def _grid_refine(self, fixed_effects, cand, x, w, effects_of) -> np.ndarray:
+        """The exact missed-step model is a staircase in f: only the pulse-loss sequence matters, and
+        every f in an interval gives the same one. Start from the smooth model's least-squares value,
+        enumerate the distinct sequences for f in [x/2, 2x], simulate one f per sequence and keep the
+        best; its interval is the resolution (self.grid_width)."""
+        lo, hi = max(cand.lower[0], 0.5 * x[0], 1e-4), min(cand.upper[0], 2.0 * x[0] + 0.02)
+        ctx = self.ev.ctx
+        rep = hc._filled(ctx.m.col("wingtip_deg"))
+        step = hc._wingtip_step(ctx.vehicle)
+        fs = np.linspace(lo, hi, 2000)
+        classes: dict = {}
+        for f in fs:
+            key = hc.wingtip_true(rep, f, step).tobytes()
+            classes.setdefault(key, []).append(f)
+        groups = list(classes.values())
+        mids = [0.5 * (g[0] + g[-1]) for g in groups]
+        costs: dict = {}
+
+        def cost(j):
+            if j not in costs:
+                costs[j] = float(np.sum(self.vector(self.ev.residuals(effects_of(np.array([mids[j]]))), w) ** 2))
+            return costs[j]
+        stride = max(1, len(groups) // 40)                  # ~40 coarse steps, then every step within ±10 %
+        j0 = min(range(0, len(groups), stride), key=cost)
+        near = [j for j in range(len(groups)) if 0.9 * mids[j0] <= mids[j] <= 1.1 * mids[j0]]
+        j = min(near + [j0], key=cost)
+        self.grid_evaluations = len(costs)
+        self.grid_width = groups[j][-1] - groups[j][0] + (fs[1] - fs[0])
+        best = np.array([mids[j]])
+        return best
+
+    @staticmethod
+    def _offset(cands, name):
+        i = 0
+        for c in cands:
+            if c.name == name:
+                return i
+            i += len(c.params)
+        return 0
+
+
+def observable(ctx: hc.Context, ev: Evaluator) -> dict:
+    """Which candidates this dataset can show at all, with the reason when not."""
+    m = ctx.m
+    out = {}
+    depth = m.col("depth_m")
+    span = float(np.nanmax(depth) - np.nanmin(depth)) if m.has("depth_m") else 0.0
+    temp = m.col("temperature_c")
+    t_span = float(np.nanmax(temp) - np.nanmin(temp)) if m.has("temperature_c") else 0.0
+    pairs = len(ev.basis.pairs)
+    duration = float(m.t[-1] - m.t[0])
+    wing = m.col("wingtip_deg")
+    for c in CANDIDATES:
+        reason = None
+        if c.name == "hull_compressibility" and span < 20.0:
+            reason = f"depth range {span:.0f} m < 20 m"
+        elif c.name == "thermal_expansion" and t_span < 1.0:
+            reason = "no temperature variation measured" if not m.has("temperature_c") else f"temperature range {t_span:.1f} °C < 1 °C"
+        elif c.name in ("ocean_current", "compass_bias") and pairs < 3:
+            reason = f"{pairs} GPS fix pairs (< 3)"
+        elif c.name == "cg_lateral_offset" and not m.has("roll_deg"):
+            reason = "roll not measured"
+        elif c.name == "battery_position_bias" and not m.has("battery_mm"):
+            reason = "battery position not measured"
+        elif c.name == "pump_volume_bias" and not m.has("pump_cc"):
+            reason = "pump not measured"
+        elif c.name == "drag_growth" and duration < 3600.0:
+            reason = "record shorter than 1 h"
+        elif c.name == "pressure_sensor_offset" and ctx.seg.count()["surface"] == 0:
+            reason = "no surface segment"
+        elif c.name == "pitch_sensor_bias" and not m.has("pitch_deg"):
+            reason = "pitch not measured"
+        elif c.name == "wingtip_missed_steps" and (not ctx.vehicle.wingtip or not m.has("wingtip_deg")
+                                                   or float(np.nanmax(wing) - np.nanmin(wing)) < 1.0):
+            reason = "wingtips not moved"
+        out[c.name] = reason
+    return out
+
+
+def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False) -> dict:
+    """Fit baseline parameters (CALIBRATION) before the search; returns {name: value} and sets
+    ev.overrides. Drag/lift/moment slopes are fitted as factors, the neutral volume in cc, starting
+    from the vehicle re-ballasted for the measured density."""
+    if not names:
+        return {}
+    ctx = ev.ctx
+    P0 = ctx.vehicle.param_vector()
+    search = Search(ev, floors)
+    w = search.weights(ev.residuals({}))
+
+    def overrides(x):
+        out = {}
+        for name, v in zip(names, x):
+            idx, _, mode = CALIBRATION[name]
+            out[idx] = P0[idx] * math.exp(v) if mode == "factor" else P0[idx] + (v * 1e-6 if mode == "volume" else v)
+        return out
+
+    def fun(x):
+        ev.overrides = overrides(x)
+        return search.vector(ev.residuals({}), w)
+    scale = np.array([0.2 if CALIBRATION[n][2] == "factor" else (50.0 if CALIBRATION[n][2] == "volume" else 0.1)
+                      for n in names])
+    x0 = np.zeros(len(names))
+    rho = ctx.m.col("density_kgm3")
+    if "neutral_volume_m3" in names and np.any(np.isfinite(rho)):
+        # start from the vehicle re-ballasted for the measured water: V0 = m / median(ρ)
+        x0[names.index("neutral_volume_m3")] = (ctx.vehicle.total_mass / float(np.nanmedian(rho)) - P0[dyn.V0]) * 1e6
+    # bounds: factors within ×/÷ 4, the neutral volume within ±3 L, moment offsets within ±2 (N m s²/m²)
+    lim = np.array([math.log(4.0) if CALIBRATION[n][2] == "factor" else (3000.0 if CALIBRATION[n][2] == "volume"
+                    else 2.0) for n in names])
+    x0 = np.clip(x0, -0.99 * lim, 0.99 * lim)
+    sol = least_squares(lambda z: fun(z * scale), x0 / scale, bounds=(-lim / scale, lim / scale), diff_step=1e-2,
+                        max_nfev=40, xtol=1e-4, ftol=1e-6)
+    ev.overrides = overrides(sol.x * scale)
+    ev.reference(())
+    return {name: float(ev.overrides[CALIBRATION[name][0]]) for name in names}

@@ -1,0 +1,44 @@
+"""The model-gap workflow on real Slocum data (../shared/data/slocum): loading the dbd/ebd pair with
+dbdreader and gsw, and the whole workflow end to end with --calibrate auto."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glider_sim.cli import main as gap_main
+from glider_sim.gap.data import load_measured
+
+SLOCUM = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "slocum"
+AMADEUS = SLOCUM / "amadeus-2014-204-05-000.dbd"
+ZHOU = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "slocum_zhou.yaml"
+pytestmark = pytest.mark.skipif(not AMADEUS.exists(), reason="shared Slocum data not present")
+
+
+def test_slocum_files_load_with_units_converted():
+    m = load_measured(AMADEUS)
+    assert 1.1 < (m.t[-1] - m.t[0]) / 3600 < 1.3 and 4.0 < m.dt < 5.0
+    assert 38.0 < np.nanmax(m.col("depth_m")) < 43.0                   # yos to ~40 m
+    assert 20.0 < np.nanmax(np.abs(m.col("battery_mm"))) < 30.0          # m_battpos ±~1 inch -> mm
+    assert 225.0 < np.nanmax(m.col("pump_cc")) < 240.0                   # m_ballast_pumped, cc
+    rho = m.col("density_kgm3")
+    assert 1022.0 < np.nanmin(rho) and np.nanmax(rho) < 1027.0           # gsw in-situ density
+    assert len(m.fix_t) > 10 and np.all(np.abs(m.fix_north) < 20000)     # decimal-degree fixes, local frame
+
+
+@pytest.mark.slow
+def test_whole_workflow_runs_on_real_data_with_calibration(tmp_path, capsys):
+    out = tmp_path / "amadeus"
+    assert gap_main(["gap", "--measured", str(AMADEUS), "--vehicle", str(ZHOU), "--out", str(out),
+                     "--calibrate", "auto", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    cal = r["calibration"]
+    assert set(cal) == {"K_D0", "neutral_volume_m3", "K_L"}
+    assert 0.050 < cal["neutral_volume_m3"] < 0.0526           # re-ballasted for ~1024 kg/m³ sea water
+    assert all(math.isfinite(v) and v > 0 for v in cal.values())
+    # Zhou's vehicle is not this glider: calibration and the search close part of the gap only
+    assert r["rmse_after"]["pitch"] < 0.9 * r["rmse_before"]["pitch"]
+    assert r["rmse_after"]["depth"] < 1.2 * r["rmse_before"]["depth"] < 1.0
+    assert 0.1 < r["gap_shrink"] < 0.9 and r["unexplained_channels"]
+    assert r["verdict"] and (out / "report.md").exists() and (out / "vehicle_updated.yaml").exists()
