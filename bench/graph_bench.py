@@ -42,19 +42,12 @@ def graph_rtf(single_process: bool, record: bool, domain: int) -> tuple[float, f
 
 
 def _missing(bag: Path, scenario_file: str) -> dict:
-    """Per lockstep topic, how many messages the bag lacks: a recorder that cannot keep up must
-    not make the recorded figure look faster by dropping them. Every 1 s tick has one message on
-    each of these (the actuators: one per actuator node), over the bag's span (less the last)."""
-    from glider_msgs_py.bag import read_metadata
+    """Per lockstep topic, the ticks the bag lacks (glider_sim.nodes.lockstep): a recorder that
+    cannot keep up must not make the recorded figure look faster by dropping messages."""
+    from glider_sim.nodes.lockstep import lockstep_gaps
     from glider_sim.scenario import load_scenario
-    actuators = load_scenario(scenario_file).vehicle.raw.get("actuators", {})
-    meta = read_metadata(bag)
-    ticks = int(meta["duration"]["nanoseconds"] // 1_000_000_000) - 1
-    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    per_tick = {"/glider/depth": 1, "/glider/odom": 1, "/glider/imu": 1, "/glider/status": 1,
-                "/glider/tick_ack": 1, "/glider/actuators": len(actuators)}
-    return {topic: n * ticks - counts.get(topic, 0) for topic, n in per_tick.items()
-            if counts.get(topic, 0) < n * ticks}
+    scenario = load_scenario(scenario_file)
+    return lockstep_gaps(bag, actuators=len(scenario.vehicle.raw.get("actuators", {})), dt_s=scenario.dt_s)
 
 
 def _simulated_seconds(log_dir: str) -> float:

@@ -40,7 +40,7 @@ def main() -> None:
     runs = {"multi": [], "multi_no_recorder": [], "single": []}
     missing = []                                   # messages the recorded bags lack (should be none)
     stop_s = {k: [] for k in runs}
-    for i in range(2):                             # interleaved, best of two: this machine is noisy
+    for i in range(3):                             # interleaved, best of three: this machine is noisy
         for key, single, record, domain in (("multi", False, True, 51), ("multi_no_recorder", False, False, 52),
                                             ("single", True, True, 53)):
             rtf, _, stop, lost = graph_rtf(single, record, domain + 3 * i)

@@ -31,6 +31,10 @@ ACTUATOR_TOPICS = {
     "roll_mass": ("/glider/roll_mass/cmd", "roll_mass_mm", "mm, + = starboard"),
 }
 
+# recorder_node takes its subscriptions' messages in batches from a node no executor spins (one
+# wake-up per batch instead of one per message); the graph sees the subscriptions under this name
+RECORDER_READER = "recorder_node_reader"
+
 SRV_START = "/glider/mission/start"
 SRV_ABORT = "/glider/mission/abort"
 SRV_PAUSE_AT_SURFACE = "/glider/mission/pause_at_surface"

@@ -18,7 +18,6 @@ import yaml
 from .config import ConfigError, load_yaml
 
 STOP_TIMEOUT_S = 15.0
-RECORDER_NICE = 0                 # at nice 10 a starved recorder fell behind and lost data under load
 
 
 def ros_env(extra: dict | None = None) -> dict:
@@ -86,10 +85,9 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     procs: dict[str, subprocess.Popen] = {}
 
-    def start(name, cmd, nice=0):
+    def start(name, cmd):
         log = open(log_dir / f"{name}.log", "w")
-        procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                       preexec_fn=(lambda: os.nice(nice)) if nice else None)
+        procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
 
     t0 = time.perf_counter()
     try:
@@ -102,7 +100,7 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
         else:
             if record:
                 start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
-                                             {"output": str(out_dir)}), nice=RECORDER_NICE)
+                                             {"output": str(out_dir)}))
             for a in actuators:
                 start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a))
             start(controller, _node(f"glider_sim.nodes.{controller}", params_file, {}))

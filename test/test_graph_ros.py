@@ -236,6 +236,43 @@ def test_multi_process_graph_bag_decodes_and_matches_engine(multi_process_bag):
     assert_matches_engine(multi_process_bag)
 
 
+def actuator_nodes(scenario_path=YO) -> int:
+    from glider_sim.scenario import load_scenario
+    return len(load_scenario(scenario_path).vehicle.raw["actuators"])
+
+
+def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
+    """Every tick up to the last acknowledged one is in the bag exactly once on each per-tick
+    topic (the unstamped depth at its tick's sim time): no message was lost to a recorder that
+    subscribed late or fell behind."""
+    from glider_msgs_py.bag import read_bag, stamp_ns
+    from glider_sim.nodes.lockstep import lockstep_gaps
+    acks = [stamp_ns(d) for topic, _, _, d in read_bag(multi_process_bag) if topic == "/glider/tick_ack"]
+    assert max(acks) > 500e9                                  # the whole yo, not a stub run
+    assert lockstep_gaps(multi_process_bag, actuators=actuator_nodes()) == {}
+
+
+def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
+    """The completeness check itself: the same bag with one IMU message and one joint state
+    left out is reported, with the tick."""
+    from glider_msgs_py.bag import BagWriter, bag_topics, read_bag, stamp_ns
+    from glider_sim.nodes.lockstep import lockstep_gaps
+    writer = BagWriter(tmp_path / "holed")
+    for topic, type_name in bag_topics(multi_process_bag).items():
+        writer.add_topic(topic, type_name)
+    dropped = set()
+    for topic, _type, log_ns, data in read_bag(multi_process_bag):
+        if topic in ("/glider/imu", "/glider/actuators") and stamp_ns(data) == 300_000_000_000 \
+                and topic not in dropped:
+            dropped.add(topic)
+            continue
+        writer.write(topic, data, log_ns)
+    writer.close()
+    gaps = lockstep_gaps(tmp_path / "holed", actuators=actuator_nodes())
+    assert gaps == {"/glider/imu": {"missing": 1, "duplicated": 0, "first_s": 300.0},
+                    "/glider/actuators": {"missing": 1, "duplicated": 0, "first_s": 300.0}}
+
+
 def test_single_process_graph_matches_engine(tmp_path):
     assert_matches_engine(run_graph(tmp_path, 45, single_process=True))
 

@@ -162,6 +162,10 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
             proc = _spawn("glider_sim.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path)
+            # on its own, every thread of the recorder (DDS ones too) runs at idle priority
+            threads = os.listdir(f"/proc/{proc.pid}/task")
+            assert len(threads) > 1
+            assert {os.sched_getscheduler(int(tid)) for tid in threads} == {os.SCHED_IDLE}
             _publish_ticks(node, executor, pubs, ticks)
             time.sleep(0.5)
             proc.send_signal(signal.SIGINT)

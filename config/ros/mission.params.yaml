@@ -17,3 +17,4 @@ mission_node:
 recorder_node:
   ros__parameters:
     chunk_period_s: 1.0            # at most this much sim time is unflushed (SIGKILL loses no more)
+    idle_priority: true            # SCHED_IDLE: record on the CPU time the lockstep chain leaves free

@@ -20,6 +20,7 @@ from std_msgs.msg import Float64
 
 from glider_msgs_py import convert, names
 from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.nodes.lockstep import publishers_matched
 
 POWER_PERIOD_S = 10.0
 
@@ -55,6 +56,7 @@ class ActuatorNode(Node):
         self.t = None
         self.last_power = None
         self.next_power_t = 0.0
+        self.matched = False
         self.get_logger().info(f"{actuator}: command {cmd_topic} [{unit}]")
 
     def _on_command(self, msg: Float64) -> None:
@@ -76,6 +78,10 @@ class ActuatorNode(Node):
             self.pressure = max(sea, 0.0)
 
     def _on_clock(self, msg: Clock) -> None:
+        if not self.matched:               # answer no tick before every reader (recorder too) is matched
+            self.matched = publishers_matched(self, {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}, {})
+            if not self.matched:
+                return                     # dynamics_node repeats the first /clock until all answer
         t = convert.from_stamp(msg.clock)
         if self.t is not None and t > self.t:
             self.act.step(t - self.t, self.depth, self.pressure)

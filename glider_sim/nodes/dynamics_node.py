@@ -75,7 +75,11 @@ class DynamicsNode(Node):
         self.next_wall = time.monotonic()
         self.done = False
         self.ticks = 0
-        self.create_timer(0.005, self._poll, clock=Clock_(clock_type=ClockType.STEADY_TIME))   # wall time
+        self.record_only: set[str] = set()
+        self.later: list = []                       # this tick's record-only messages, sent after /clock
+        steady = Clock_(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.005, self._poll, clock=steady)                      # wall time
+        self.create_timer(2.0, self._find_record_only, clock=steady)
 
     def _positive(self, name: str, default: float) -> float:
         value = declare(self, name, float(default))
@@ -90,31 +94,57 @@ class DynamicsNode(Node):
         self.wait_since = time.monotonic()
 
     def _publish_state(self) -> None:
+        """The tick's messages, /glider/status first so the controllers start at once. Topics no
+        node but the recorder reads (`self.record_only`, e.g. odometry) wait until the next /clock
+        is out, while the actuators work: recording then adds little to the lockstep's wait.
+        Pressure and depth always reach the pump before that /clock."""
         sim = self.sim
         t = sim.t
         reading = sim.sample_sensors()
         state = sim.state()
-        self.pub[names.ODOM].publish(convert.odometry(state))
-        self.pub[names.PRESSURE].publish(convert.fluid_pressure(reading, t))
-        self.pub[names.DEPTH].publish(convert.depth(reading))
-        self.pub[names.IMU].publish(convert.imu(reading, t))
-        self.pub[names.ALTIMETER].publish(convert.altimeter(reading["altitude_m"], t,
-                                                            sim.sensors.altimeter.max_range_m))
-        if reading["gps"] is not None:
-            self.pub[names.GPS_FIX].publish(convert.navsatfix(reading["gps"], t))
         status = DiagnosticStatus(name="glider/dynamics", level=DiagnosticStatus.OK, message="running")
         values = {"depth_m": state.depth_m, "on_seabed": sim.on_seabed, "antenna_out": antenna_out(sim),
                   "touchdowns": int(sim.info[0]), "touchdown_vertical_speed_mps": sim.touchdown_vertical_speed,
                   "speed_mps": state.speed_through_water_mps}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        self.pub[names.STATUS].publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        messages = [(names.STATUS, DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))]
+        if reading["gps"] is not None:                  # before the depth, IMU and altimeter that
+            messages.append((names.GPS_FIX, convert.navsatfix(reading["gps"], t)))   # end a mission tick
+        messages += [(names.DEPTH, convert.depth(reading)),
+                     (names.IMU, convert.imu(reading, t)),
+                     (names.ALTIMETER, convert.altimeter(reading["altitude_m"], t, sim.sensors.altimeter.max_range_m)),
+                     (names.PRESSURE, convert.fluid_pressure(reading, t)),
+                     (names.ODOM, convert.odometry(state))]
+        for topic, msg in messages:
+            if topic in self.record_only:
+                self.later.append((topic, msg))
+            else:
+                self.pub[topic].publish(msg)
         self.wait_since = time.monotonic()
 
+    def _publish_later(self) -> None:
+        for topic, msg in self.later:
+            self.pub[topic].publish(msg)
+        self.later.clear()
+
+    def _find_record_only(self) -> None:
+        """The topics whose only subscriber is the recorder (refreshed every 2 s: nodes may join)."""
+        self.record_only = set()
+        for topic in (names.ODOM, names.IMU, names.ALTIMETER, names.GPS_FIX):
+            infos = self.get_subscriptions_info_by_topic(topic)
+            if infos and all(i.node_name == names.RECORDER_READER for i in infos):
+                self.record_only.add(topic)
+
     def _recorder_ready(self) -> bool:
+        """The recorder subscribes to this node's topics (and this node's publishers have matched
+        it: a volatile writer sends nothing to a reader it has not matched yet) and to the
+        actuator commands."""
         commands = [names.ACTUATOR_TOPICS[a][0] for a in self.expected]
         for topic in RECORDED_TOPICS + tuple(commands):
             infos = self.get_subscriptions_info_by_topic(topic)
-            if not any(info.node_name == "recorder_node" for info in infos):
+            if not any(info.node_name == names.RECORDER_READER for info in infos):
+                return False
+            if topic in self.pub and self.pub[topic].get_subscription_count() < len(infos):
                 return False
         return True
 
@@ -147,10 +177,12 @@ class DynamicsNode(Node):
     def _advance_if_ready(self) -> None:
         if self.phase == "start":
             if self._all(self.reported, self.expected, 0.0) and (not self.wait_for_recorder or self._recorder_ready()):
+                self._find_record_only()
                 self.phase = "acks"
                 self._publish_state()
         if self.phase == "acks" and self._all(self.acked, self.controllers, self.sim.t):
             if self.sim.t >= self.duration - 1e-9:
+                self._publish_later()
                 self.done = True
                 return
             if self.rtf > 0 and time.monotonic() < self.next_wall:
@@ -158,8 +190,12 @@ class DynamicsNode(Node):
             self.next_wall = time.monotonic() + (self.dt / self.rtf if self.rtf > 0 else 0.0)
             self.phase = "joints"
             self._publish_clock(self.sim.t + self.dt)
+            self._publish_later()
         if self.phase == "joints" and self._all(self.reported, self.expected, self.clock_t):
             self._integrate()
+
+    def finish(self) -> None:
+        self._publish_later()
 
     def _integrate(self) -> None:
         self.sim.set_external_actuators(self.actual)

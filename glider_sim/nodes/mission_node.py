@@ -88,7 +88,8 @@ class MissionNode(Node):
         Checked once the first tick is in: by then dynamics_node has seen the recorder (if any)."""
         if not self.ready and self.pending:
             publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.cmd}
-            publishers.update({names.MISSION_STATE: self.state_pub, names.MISSION_DIAGNOSTICS: self.diag_pub})
+            publishers.update({names.MISSION_STATE: self.state_pub, names.MISSION_DIAGNOSTICS: self.diag_pub,
+                               names.TICK_ACK: self.ack_pub, names.DROP_WEIGHT: self.drop_pub})
             required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.cmd}
             self.ready = publishers_matched(self, publishers, required)
             self._try_tick()

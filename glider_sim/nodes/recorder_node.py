@@ -4,23 +4,31 @@ Parameters
   output              bag directory to create (required)
   topics              topics to record (string array); empty/unset = every topic in the graph
                       except /rosout, /parameter_events and hidden topics
-  chunk_period_s      1.0: a chunk is flushed + fsynced once it spans this much sim (log) time,
+  chunk_period_s      1.0: a chunk is written out once it spans this much sim (log) time,
                       so a SIGKILL loses at most about that much
   discovery_period_s  0.5: how often (wall time) the graph is searched for new topics
+  take_period_s       0.02: how often (wall time) the subscriptions are emptied into the bag
+  idle_priority       true: as its own process (not composed), run every thread under Linux
+                      SCHED_IDLE, only on CPU time the lockstep chain leaves free
 
 Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped
-messages (/clock, Header-first types) at their own stamp, others at the latest /clock. The
-subscriptions keep common.RECORD_DEPTH messages, and so do the graph's publishers, which also wait
-at exit until the recorder has them: the recorder (lower CPU priority) may fall behind the lockstep
-chain without losing data.
+messages (/clock, Header-first types) at their own stamp, others at the last /clock published
+before them (by source timestamp). The subscriptions sit on a second node, `recorder_node_reader`,
+that no executor spins, and a timer takes what they hold in batches: nothing runs per message, so
+the recorder wakes ~50 times a second instead of ~6000. At idle priority it also never takes a
+core from the lockstep chain. The subscriptions keep common.RECORD_DEPTH messages, and so do the
+graph's publishers, which also wait at exit until the recorder has them: the recorder may fall
+behind without losing data.
 SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and closes the bag.
 
     python -m glider_sim.nodes.recorder_node --ros-args -p output:=/tmp/run1
 """
 from __future__ import annotations
 
+import bisect
+import os
 import sys
-from typing import Callable, Dict, List, Optional
+from typing import Dict, List, Optional
 
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
@@ -29,10 +37,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from glider_msgs_py.bag import BagWriter, message_class, stamp_ns, starts_with_stamp
-from glider_msgs_py.names import CLOCK, reliable_qos
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, run_nodes
+from glider_msgs_py.names import CLOCK, RECORDER_READER, reliable_qos
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, declare, run_nodes
 
 SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events")
+CLOCK_HISTORY = 20_000      # recent /clock (source timestamp, sim time) pairs kept for log times
 
 
 def number_parameter(node: Node, name: str, default: float, positive: bool = False) -> float:
@@ -68,20 +77,24 @@ class RecorderNode(Node):
         self.wanted: Optional[List[str]] = [t for t in (wanted or []) if t] or None
         chunk_period = number_parameter(self, "chunk_period_s", 1.0, positive=True)
         discovery_period = number_parameter(self, "discovery_period_s", 0.5, positive=True)
+        take_period = number_parameter(self, "take_period_s", 0.02, positive=True)
+        self.idle_priority = declare(self, "idle_priority", True)
 
         self.writer = BagWriter(output, chunk_period_s=chunk_period)
         self.received = 0
-        self._latest_clock_ns = 0
+        self._clock_sent: List[int] = []             # source timestamps (wall ns) of recent /clock
+        self._clock_sim: List[int] = []              # ... and the sim times they carried
         self._stamped: Dict[str, bool] = {}
-        self._subs: Dict[str, object] = {}
-        self._callbacks: Dict[str, Callable[[bytes], None]] = {}
+        self._subs: Dict[str, object] = {}           # topic -> subscription, /clock last
         self._failed: Dict[str, str] = {}
         self._finished = False
-        # the graph is searched on wall time: sim time may be paused or not started yet
+        self._reader = Node(RECORDER_READER, context=self.context, start_parameter_services=False)
+        # wall-time timers: sim time may be paused or not started yet
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.get_logger().info(
             f"recording {'all topics' if self.wanted is None else self.wanted} to {output}")
-        self._discovery_timer = self.create_timer(
-            discovery_period, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._discovery_timer = self.create_timer(discovery_period, self.discover, clock=steady)
+        self._take_timer = self.create_timer(take_period, self.take_all, clock=steady)
         self.discover()
 
     # ------------------------------------------------------------------ discovery
@@ -123,63 +136,61 @@ class RecorderNode(Node):
                 self._failed[topic] = str(exc)
                 self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
                 continue
-            self._subs[topic] = self.create_subscription(cls, topic, self._callback(topic), qos, raw=True)
+            # never called: the reader is not spun, take_all() takes its messages
+            self._subs[topic] = self._reader.create_subscription(cls, topic, _never_called, qos, raw=True)
+            if CLOCK in self._subs:                  # keep /clock last (see take_all)
+                self._subs[CLOCK] = self._subs.pop(CLOCK)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     # ------------------------------------------------------------------ data
-    def _callback(self, topic: str):
-        """The subscription callback of `topic` (the recorder's hot path: ~12 messages per tick).
-        A stamped message (/clock, or a Header first) is logged at its own stamp, read from the
-        raw CDR, so delivery delays do not shift it; an unstamped one at the current sim time:
-        the node's ROS clock, or the latest /clock this node took if that is newer.
-        (No MessageInfo argument: rclpy's EventsExecutor, used by run_nodes, fails on those.)"""
-        write = self.writer.write
-        stamped = self._stamped[topic]
-        is_clock = topic == CLOCK
-        clock = self.get_clock()
-
-        def on_message(data: bytes) -> None:
-            if self._finished:
-                return
-            if stamped and len(data) >= 12:
-                t = stamp_ns(data)
-                if is_clock and t > self._latest_clock_ns:
-                    self._latest_clock_ns = t
-            else:
-                t = max(clock.now().nanoseconds, self._latest_clock_ns)
-            write(topic, data, t)
-            self.received += 1
-
-        self._callbacks[topic] = on_message
-        return on_message
-
-    def _drain(self) -> None:
-        """Take what the subscriptions already hold (arrived before the signal but not yet
-        executed), /clock and the rest merged in publication order."""
-        pending = []
+    def take_all(self) -> int:
+        """Take every message the subscriptions hold and log them in publication order (source
+        timestamp, /clock first on a tie). /clock is taken last, so the /clock that preceded any
+        message taken here is taken too. Returns the number of messages logged."""
+        if self._finished:
+            return 0
+        batch = []
         for topic, sub in self._subs.items():
-            for _ in range(100_000):
-                try:
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                except Exception:
-                    break
-                if taken is None:
-                    break
-                data, info = taken
-                sent = info.get("source_timestamp", 0) if isinstance(info, dict) else 0
-                pending.append((sent, topic != CLOCK, len(pending), topic, data, info))
-        for *_key, topic, data, _info in sorted(pending, key=lambda p: p[:3]):
-            self._callbacks[topic](data)
+            is_clock = topic == CLOCK
+            with sub.handle:
+                while True:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                    if taken is None:
+                        break
+                    data, info = taken
+                    batch.append((info["source_timestamp"], not is_clock, len(batch), topic, data))
+        batch.sort()
+        write = self.writer.write
+        for sent, not_clock, _, topic, data in batch:
+            if self._stamped[topic] and len(data) >= 12:
+                t = stamp_ns(data)
+                if not not_clock and (not self._clock_sim or t > self._clock_sim[-1]):
+                    self._clock_sent.append(sent)
+                    self._clock_sim.append(t)
+            else:
+                t = self._sim_time_at(sent)
+            write(topic, data, t)
+        if len(self._clock_sent) > CLOCK_HISTORY:
+            del self._clock_sent[:CLOCK_HISTORY // 2], self._clock_sim[:CLOCK_HISTORY // 2]
+        self.received += len(batch)
+        return len(batch)
+
+    def _sim_time_at(self, sent_ns: int) -> int:
+        """Sim time when a message was published: the last /clock sent before it, or the node's
+        clock when no /clock is recorded."""
+        k = bisect.bisect_right(self._clock_sent, sent_ns) - 1
+        if k >= 0:
+            return self._clock_sim[k]
+        return self._clock_sim[0] if self._clock_sim else self.get_clock().now().nanoseconds
 
     def finish(self) -> None:
         """Record what is already queued, then close the bag (summary, footer, metadata.yaml)."""
         if self._finished:
             return
         try:
-            self._drain()
+            self.take_all()
         except Exception as exc:
-            self.get_logger().warning(f"could not drain pending messages: {exc}")
+            self.get_logger().warning(f"could not take the pending messages: {exc}")
         self._finished = True
         self.writer.close()
         counts = self.writer.topic_counts()
@@ -187,9 +198,32 @@ class RecorderNode(Node):
             f"bag {self.writer.bag_dir} closed: {self.writer.message_count} messages on "
             f"{len(counts)} topics {counts}")
 
+    def destroy_node(self) -> None:
+        self._reader.destroy_node()
+        super().destroy_node()
+
+
+def _never_called(_data) -> None:
+    """The reader node's subscriptions need a callback; no executor ever runs it."""
+
+
+def run_at_idle_priority(node: Node) -> None:
+    """Every thread of this process (DDS receive threads included) under SCHED_IDLE: it runs
+    only when a core would otherwise idle, so it never delays the lockstep chain."""
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError) as exc:             # not Linux, or not allowed
+        node.get_logger().warning(f"recording at normal priority: {exc}")
+
 
 def main(argv=None) -> int:
-    return run_nodes([lambda: RecorderNode()], argv)
+    def standalone_recorder() -> RecorderNode:
+        node = RecorderNode()
+        if node.idle_priority:
+            run_at_idle_priority(node)
+        return node
+    return run_nodes([standalone_recorder], argv)
 
 
 if __name__ == "__main__":

@@ -46,9 +46,12 @@ class ScheduleNode(Node):
         self.done = False
 
     def _check_ready(self) -> None:
-        """No tick is answered before every command topic reaches its actuator node."""
-        if not self.ready:
+        """No tick is answered before every command topic reaches its actuator node, and every
+        topic of this node the recorder (if any). Checked once the first tick is in: by then
+        dynamics_node has seen the recorder."""
+        if not self.ready and self.pending is not None:
             publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.actuators}
+            publishers.update({names.MISSION_STATE: self.state_pub, names.TICK_ACK: self.ack_pub})
             required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.actuators}
             self.ready = publishers_matched(self, publishers, required)
         if self.ready and self.pending is not None:
