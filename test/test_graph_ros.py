@@ -273,8 +273,28 @@ def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
                     "/glider/actuators": {"missing": 1, "duplicated": 0, "first_s": 300.0}}
 
 
+def test_real_time_factor_paces_the_graph(tmp_path):
+    """real_time_factor = 50: no tick starts before its wall-clock time, so the 1024 s yo takes at
+    least 1024 / 50 s (unpaced it takes about 8 s with start-up), and the paced graph does not
+    stall either; the bag is still complete."""
+    from glider_msgs_py.bag import read_bag, stamp_ns
+    from glider_sim.launcher import launch
+    from glider_sim.nodes.lockstep import lockstep_gaps
+    path = params_file(tmp_path)
+    path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
+    result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
+    assert all(code == 0 for code in result["exit_codes"].values()), result
+    sim_s = max(stamp_ns(d) for topic, _, _, d in read_bag(tmp_path / "bag") if topic == "/glider/tick_ack") / 1e9
+    assert sim_s > 1000
+    assert sim_s / 50 <= result["wall_s"] <= sim_s / 50 + 60
+    assert lockstep_gaps(tmp_path / "bag", actuators=actuator_nodes()) == {}
+
+
 def test_single_process_graph_matches_engine(tmp_path):
-    assert_matches_engine(run_graph(tmp_path, 45, single_process=True))
+    from glider_sim.nodes.lockstep import lockstep_gaps
+    bag = run_graph(tmp_path, 45, single_process=True)
+    assert_matches_engine(bag)
+    assert lockstep_gaps(bag, actuators=actuator_nodes()) == {}       # the last tick too
 
 
 def test_replay_publishes_the_same_messages_in_order(multi_process_bag):

@@ -73,7 +73,8 @@ def _wait_for_acks(node, deadline: float) -> None:
 
 def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
     """Init rclpy, build the nodes, spin them in one executor until a signal or until any node sets
-    `done`; then call each node's `finish()` (if any) before shutdown. Returns the exit code."""
+    `done`; then call each node's `finish()` (if any, in reverse order) before shutdown. Returns the
+    exit code."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -108,8 +109,8 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
         pass
     finally:
         deadline = time.monotonic() + ACK_TIMEOUT_S
-        for node in nodes:
-            finish = getattr(node, "finish", None)
+        for node in reversed(nodes):             # last built, first finished: a recorder built
+            finish = getattr(node, "finish", None)   # first takes what the others send at finish
             if finish is not None:
                 try:
                     finish()
