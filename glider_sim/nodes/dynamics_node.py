@@ -137,10 +137,12 @@ class DynamicsNode(Node):
 
     def _recorder_ready(self) -> bool:
         """The recorder subscribes to this node's topics (and this node's publishers have matched
-        it: a volatile writer sends nothing to a reader it has not matched yet) and to the
-        actuator commands."""
-        commands = [names.ACTUATOR_TOPICS[a][0] for a in self.expected]
-        for topic in RECORDED_TOPICS + tuple(commands):
+        it: a volatile writer sends nothing to a reader it has not matched yet), to the actuator
+        commands and to the controllers' acks and mission state."""
+        topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.expected)
+        if self.controllers:                        # what every lockstep controller publishes
+            topics += (names.TICK_ACK, names.MISSION_STATE)
+        for topic in topics:
             infos = self.get_subscriptions_info_by_topic(topic)
             if not any(info.node_name == names.RECORDER_READER for info in infos):
                 return False

@@ -81,7 +81,6 @@ class RecorderNode(Node):
         self.idle_priority = declare(self, "idle_priority", True)
 
         self.writer = BagWriter(output, chunk_period_s=chunk_period)
-        self.received = 0
         self._clock_sent: List[int] = []             # source timestamps (wall ns) of recent /clock
         self._clock_sim: List[int] = []              # ... and the sim times they carried
         self._stamped: Dict[str, bool] = {}
@@ -172,7 +171,6 @@ class RecorderNode(Node):
             write(topic, data, t)
         if len(self._clock_sent) > CLOCK_HISTORY:
             del self._clock_sent[:CLOCK_HISTORY // 2], self._clock_sim[:CLOCK_HISTORY // 2]
-        self.received += len(batch)
         return len(batch)
 
     def _sim_time_at(self, sent_ns: int) -> int:
