@@ -1,7 +1,11 @@
 """Real-time factor of the ROS 2 graph on the default 2-cycle virtual-mooring scenario."""
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,16 +27,30 @@ def _files(tmp: Path) -> Path:
     return tmp / "params.yaml"
 
 
-def graph_rtf(single_process: bool, record: bool, domain: int) -> tuple[float, float, float, dict]:
+@contextlib.contextmanager
+def busy_cores(count: int):
+    """`count` CPU-bound processes (each in its own process group) while the block runs."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"], start_new_session=True)
+             for _ in range(count)]
+    try:
+        yield
+    finally:
+        for proc in procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def graph_rtf(single_process: bool, record: bool, domain: int, busy: int = 0) -> tuple[float, float, float, dict]:
     """(real-time factor, simulated seconds, stop seconds, messages missing from the bag per topic).
     Wall time counts from process start to the end of the schedule; stop seconds from there until
     every node has exited (with the recorder: until the bag is closed, so a recorder that lags
-    behind shows here)."""
-    with tempfile.TemporaryDirectory() as tmp:
+    behind shows here). `busy` CPU-bound processes run beside the graph the whole time."""
+    with tempfile.TemporaryDirectory() as tmp, busy_cores(busy):
         tmp = Path(tmp)
         start = time.perf_counter()
         result = launch(_files(tmp), tmp / "bag", single_process=single_process, record=record,
-                        env={"ROS_DOMAIN_ID": str(domain)}, timeout_s=1800)
+                        env={"ROS_DOMAIN_ID": str(domain)}, timeout_s=3600)
         if any(code != 0 for code in result["exit_codes"].values()):
             raise RuntimeError(f"graph run failed: {result}")
         stop_s = time.perf_counter() - start - result["wall_s"]
@@ -42,9 +60,9 @@ def graph_rtf(single_process: bool, record: bool, domain: int) -> tuple[float, f
 
 
 def _missing(bag: Path, scenario_file: str) -> dict:
-    """Per lockstep topic, the ticks the bag lacks (glider_sim.nodes.lockstep): a recorder that
+    """Per lockstep topic, the ticks the bag lacks (glider_sim.lockstep): a recorder that
     cannot keep up must not make the recorded figure look faster by dropping messages."""
-    from glider_sim.nodes.lockstep import lockstep_gaps
+    from glider_sim.lockstep import lockstep_gaps
     from glider_sim.scenario import load_scenario
     scenario = load_scenario(scenario_file)
     return lockstep_gaps(bag, actuators=len(scenario.vehicle.raw.get("actuators", {})), dt_s=scenario.dt_s)

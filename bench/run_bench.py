@@ -1,7 +1,8 @@
 """`make bench`: speed figures measured in one run on this machine, printed as one JSON object.
 
 Graph figures: the same 2-cycle virtual mooring through the ROS 2 graph (processes started, run
-to the end of the schedule, stopped), with and without the recorder.
+to the end of the schedule, stopped), with and without the recorder, and recorded once more while
+two CPU-bound processes hold both cores (`*_loaded`).
 Engine figures are real-time factors (simulated seconds / wall seconds, best of 3) of the scenario
 runner including the measured-data table it records; the peer is gliderflight's 2-DOF
 DynamicGliderModel.solve over 4 h of Slocum yos, measured in the same run.
@@ -49,6 +50,8 @@ def main() -> None:
             if lost:
                 missing.append({"run": f"{key} {i}", **lost})
     best = {k: max(v) for k, v in runs.items()}
+    # the same recorded run with two CPU-bound processes holding both cores: slower, never lossy
+    loaded_rtf, _, loaded_stop, loaded_lost = graph_rtf(False, True, 60, busy=2)
     out = {
         "engine_rtf_mission_24h": round(mission_rtf),
         "engine_mission_simulated_s": mission_t,
@@ -66,6 +69,10 @@ def main() -> None:
         "graph_runs_stop_s": stop_s,               # schedule end -> every node exited, bag closed
         "graph_recorded_bags_complete": not missing,
         "graph_recorded_messages_missing": missing,
+        "graph_rtf_multi_process_loaded": round(loaded_rtf),
+        "graph_stop_s_loaded": round(loaded_stop, 1),
+        "graph_recorded_bags_complete_loaded": not loaded_lost,
+        "graph_recorded_messages_missing_loaded": loaded_lost,
         "graph_scenario": "virtual_mooring_24h.yaml with cycles: 2 (Tsukuyomi, 3000 m, 2 h sleep)",
         "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count()},
     }

@@ -260,7 +260,8 @@ class BagWriter:
     the final metadata.yaml; a provisional one (zero counts) is written at open."""
 
     def __init__(self, bag_dir: PathLike, chunk_period_s: float = 1.0,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "zstd", fsync: bool = False):
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "zstd", fsync: bool = False,
+                 file_name: Optional[str] = None):
         from mcap.data_stream import RecordBuilder
         from mcap.records import Header
 
@@ -271,7 +272,8 @@ class BagWriter:
         self.bag_dir = Path(bag_dir)
         self.bag_dir.mkdir(parents=True, exist_ok=True)
         name = self.bag_dir.resolve().name or "bag"
-        self.file_name = f"{name}_0.mcap"
+        self.file_name = file_name or f"{name}_0.mcap"
+        self.custom_data: Dict[str, str] = {}           # rosbag2 custom_data of the final metadata
         self.path = self.bag_dir / self.file_name
         if self.path.exists():
             raise FileExistsError(f"{self.path} exists already, not overwriting")
@@ -311,9 +313,11 @@ class BagWriter:
         self._fsync()
 
     # -- registration
-    def add_topic(self, topic: str, type_name: str, offered_qos_profiles=None) -> None:
+    def add_topic(self, topic: str, type_name: str, offered_qos_profiles=None,
+                  definition: Optional[Tuple[str, bytes]] = None) -> None:
         """Register `topic` with its type ('pkg/msg/Type'); again with the same type is a no-op.
-        `offered_qos_profiles`: rclpy QoSProfiles, rosbag2-style dicts or a YAML string (or None)."""
+        `offered_qos_profiles`: rclpy QoSProfiles, rosbag2-style dicts or a YAML string (or None).
+        `definition`: the schema's (encoding, data) to store instead of the installed .msg text."""
         from mcap.records import Channel, Schema
         self._check_open()
         type_name = full_type(type_name)
@@ -324,10 +328,13 @@ class BagWriter:
             return
         schema_id = self._schemas.get(type_name)
         if schema_id is None:
-            try:
-                data, encoding = message_definition(type_name).encode("utf-8"), "ros2msg"
-            except (LookupError, ValueError, RecursionError):
-                data, encoding = b"", ""             # unknown definition: schema without data
+            if definition is not None:
+                encoding, data = definition
+            else:
+                try:
+                    data, encoding = message_definition(type_name).encode("utf-8"), "ros2msg"
+                except (LookupError, ValueError, RecursionError):
+                    data, encoding = b"", ""         # unknown definition: schema without data
             schema_id = len(self._schemas) + 1
             schema = Schema(id=schema_id, name=type_name, encoding=encoding, data=data)
             self._schemas[type_name] = schema_id
@@ -534,7 +541,7 @@ class BagWriter:
                        "duration": {"nanoseconds": duration},
                        "message_count": count}],
             # rosbag2's custom_data is a string map; the provisional file says so explicitly
-            "custom_data": {"glider_sim.recording": "incomplete"} if provisional else {},
+            "custom_data": {"glider_sim.recording": "incomplete"} if provisional else self.custom_data,
             "ros_distro": ROS_DISTRO,
         }
         text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False,
@@ -580,16 +587,37 @@ def bag_files(path: PathLike) -> List[Path]:
     return files
 
 
-def _scan_file(path: Path, strict: bool, channels_out: Dict[str, str]) -> Iterator[BagMessage]:
-    """Messages of one MCAP file in file order, read sequentially (a footer is not needed).
-    At the first incomplete or damaged record: stop (or raise BagDamaged when strict)."""
-    from mcap.records import Channel, Chunk, Footer, Message, Schema
+def _records(path: Path, strict: bool) -> Iterator[object]:
+    """The mcap records of one file in file order, chunks broken up into their records, read
+    sequentially (a footer is not needed). At the first incomplete or damaged record: stop (or
+    raise BagDamaged when strict). A chunk cut short by a kill is rejected whole (CRC)."""
+    from mcap.records import Chunk, Footer
     from mcap.stream_reader import StreamReader, breakup_chunk
+
+    with open(path, "rb") as f:
+        records = StreamReader(f, emit_chunks=True, record_size_limit=1 << 32).records
+        while True:
+            try:
+                record = next(records)
+                inner = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
+            except StopIteration:
+                return
+            except Exception as exc:          # EndOfFile, struct.error, zstd/CRC errors, ...
+                if strict:
+                    raise BagDamaged(f"{path}: {type(exc).__name__}: {exc}") from exc
+                return
+            yield from inner
+            if isinstance(record, Footer):
+                return
+
+
+def _scan_file(path: Path, strict: bool, channels_out: Dict[str, str]) -> Iterator[BagMessage]:
+    """Messages of one MCAP file in file order (see _records)."""
+    from mcap.records import Channel, Message, Schema
 
     schemas: Dict[int, str] = {}
     channels: Dict[int, Tuple[str, str]] = {}
-
-    def handle(record) -> Optional[BagMessage]:
+    for record in _records(path, strict):
         if isinstance(record, Schema):
             schemas[record.id] = record.name
         elif isinstance(record, Channel):
@@ -599,31 +627,62 @@ def _scan_file(path: Path, strict: bool, channels_out: Dict[str, str]) -> Iterat
         elif isinstance(record, Message):
             topic, type_name = channels.get(record.channel_id, (None, None))
             if topic is None:
-                raise BagDamaged(f"{path}: message on unknown channel {record.channel_id}")
-            return topic, type_name, int(record.log_time), bytes(record.data)
-        return None
-
-    with open(path, "rb") as f:
-        reader = StreamReader(f, emit_chunks=True, record_size_limit=1 << 32)
-        records = reader.records
-        while True:
-            try:
-                record = next(records)
-                if isinstance(record, Chunk):
-                    # decompression + CRC check: a chunk cut short by a kill is rejected whole
-                    inner = breakup_chunk(record, validate_crc=True)
-                else:
-                    inner = [record]
-                out = [m for m in (handle(r) for r in inner) if m is not None]
-            except StopIteration:
-                return
-            except Exception as exc:          # EndOfFile, struct.error, zstd/CRC errors, ...
                 if strict:
-                    raise BagDamaged(f"{path}: {type(exc).__name__}: {exc}") from exc
+                    raise BagDamaged(f"{path}: message on unknown channel {record.channel_id}")
                 return
-            yield from out
-            if isinstance(record, Footer):
-                return
+            yield topic, type_name, int(record.log_time), bytes(record.data)
+
+
+def mcap_readable(path: PathLike) -> bool:
+    """True when the file has its summary, footer and end magic: what readers that seek (the
+    `mcap` package's make_reader, rosbags, rosbag2) need to open it."""
+    from mcap.reader import SeekingReader
+    try:
+        with open(path, "rb") as f:
+            return SeekingReader(f).get_summary() is not None
+    except Exception:
+        return False
+
+
+def repair_bag(path: PathLike) -> Dict[str, object]:
+    """Make a bag cut short (a SIGKILLed recording: no summary, no end magic, maybe a half-written
+    chunk) readable by every MCAP reader: its schemas, channels and every message of its complete
+    chunks are rewritten with a summary and the end magic, and metadata.yaml gets the true counts.
+    A complete bag is left as it is. Returns what was done."""
+    from mcap.records import Channel, Message, Schema
+
+    bag_dir = Path(path)
+    files = bag_files(bag_dir)
+    if bag_dir.is_file() or len(files) != 1:
+        raise ValueError(f"{path}: repair takes a bag directory holding one .mcap file, found {files}")
+    file = files[0]
+    if mcap_readable(file):
+        return {"bag": str(bag_dir), "status": "complete", "messages": None}
+    tmp_dir = bag_dir / ".repair"
+    if tmp_dir.exists():
+        import shutil
+        shutil.rmtree(tmp_dir)
+    writer = BagWriter(tmp_dir, file_name=file.name)
+    schemas: Dict[int, Schema] = {}
+    topics: Dict[int, str] = {}
+    for record in _records(file, strict=False):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel) and record.schema_id in schemas:
+            schema = schemas[record.schema_id]
+            writer.add_topic(record.topic, schema.name, record.metadata.get("offered_qos_profiles", ""),
+                             definition=(schema.encoding, bytes(schema.data)))
+            topics[record.id] = record.topic
+        elif isinstance(record, Message) and record.channel_id in topics:
+            writer.write(topics[record.channel_id], bytes(record.data), record.log_time, record.publish_time)
+    writer.custom_data = {"glider_sim.repaired": "recording cut short; every complete chunk kept"}
+    size_before = file.stat().st_size
+    writer.close()
+    os.replace(writer.path, file)
+    os.replace(tmp_dir / METADATA_FILE, bag_dir / METADATA_FILE)
+    tmp_dir.rmdir()
+    return {"bag": str(bag_dir), "status": "repaired", "messages": writer.message_count,
+            "topics": len(writer.topics), "bytes_before": size_before, "bytes_after": file.stat().st_size}
 
 
 def _read(path: PathLike, strict: bool) -> Tuple[List[BagMessage], Dict[str, str]]:
@@ -669,6 +728,6 @@ def read_metadata(path: PathLike) -> dict:
 
 __all__ = [
     "BagDamaged", "BagWriter", "bag_files", "bag_topics", "decode_bag", "full_type",
-    "message_class", "message_definition", "qos_to_dict", "read_bag", "read_metadata",
-    "split_type", "type_description_hash",
+    "mcap_readable", "message_class", "message_definition", "qos_to_dict", "read_bag", "read_metadata",
+    "repair_bag", "split_type", "type_description_hash",
 ]

@@ -34,6 +34,8 @@ ACTUATOR_TOPICS = {
 # recorder_node takes its subscriptions' messages in batches from a node no executor spins (one
 # wake-up per batch instead of one per message); the graph sees the subscriptions under this name
 RECORDER_READER = "recorder_node_reader"
+# std_msgs/Header from recorder_node: stamp = the last /clock it has written to the bag (flow control)
+RECORDER_PROGRESS = "/recorder/progress"
 
 SRV_START = "/glider/mission/start"
 SRV_ABORT = "/glider/mission/abort"
@@ -51,3 +53,11 @@ def reliable_qos(depth: int = 100):
     """Reliable, volatile, keep-last: used for every graph topic so that lockstep never loses a tick."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def latched_qos(depth: int = 1):
+    """Reliable, transient local, keep-last: a late subscriber gets the last message at once (the ROS
+    convention for state; what `ros2 topic echo --qos-durability transient_local` asks for)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -203,6 +203,8 @@ def main(argv=None) -> int:
     p.set_defaults(func=_demo)
     from .gap.cli import add_subcommands as gap_subcommands
     gap_subcommands(sub)                             # gap, hindcast
+    from .bag_cli import add_subcommands as bag_subcommands
+    bag_subcommands(sub)                             # bag info, bag repair
     args = parser.parse_args(argv)
     try:
         return args.func(args)

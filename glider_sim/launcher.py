@@ -1,7 +1,10 @@
 """`glider-sim launch` and `glider-sim replay` for pip installs (no ros2 launch there).
 
 Starts every node of the graph as its own process (or all in one process), waits until the
-schedule or the mission (a scenario file with a `mission:` block runs mission_node) is finished, then stops the nodes with SIGINT, the recorder last, so the bag is complete.
+schedule or the mission (a scenario file with a `mission:` block runs mission_node) is finished,
+then stops the nodes with SIGINT: the others together, the recorder last, so the bag is complete.
+The recorder is given as long as it makes progress to close the bag; one that stalls for
+RECORDER_STALL_S is killed and its bag repaired (glider_msgs_py.bag.repair_bag).
 """
 from __future__ import annotations
 
@@ -17,7 +20,10 @@ import yaml
 
 from .config import ConfigError, load_yaml
 
-STOP_TIMEOUT_S = 15.0
+from .lockstep import ACK_TIMEOUT_S
+
+STOP_TIMEOUT_S = ACK_TIMEOUT_S + 15.0      # a node waits up to ACK_TIMEOUT_S for its readers at exit
+RECORDER_STALL_S = 30.0                    # no CPU time used and no byte written for this long
 
 
 def ros_env(extra: dict | None = None) -> dict:
@@ -49,14 +55,52 @@ def _node(module: str, params_file: Path, overrides: dict, *args: str) -> list[s
     return cmd
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+def _stop(procs: list[subprocess.Popen]) -> list[int]:
+    """SIGINT to all, then wait for each (SIGKILL after STOP_TIMEOUT_S)."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + STOP_TIMEOUT_S
+    codes = []
+    for proc in procs:
         try:
-            return proc.wait(STOP_TIMEOUT_S)
+            codes.append(proc.wait(max(deadline - time.monotonic(), 0.1)))
         except subprocess.TimeoutExpired:
             proc.kill()
-            return proc.wait()
+            codes.append(proc.wait())
+    return codes
+
+
+def _activity(pid: int, bag_dir: Path) -> tuple:
+    """CPU ticks used by the process and bytes in the bag directory: a closing recorder changes one."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        cpu = int(fields[11]) + int(fields[12])            # utime + stime
+    except (OSError, IndexError, ValueError):
+        cpu = None
+    size = sum(f.stat().st_size for f in bag_dir.glob("*.mcap")) if bag_dir.is_dir() else 0
+    return cpu, size
+
+
+def stop_recorder(proc: subprocess.Popen, bag_dir: Path, stall_s: float = RECORDER_STALL_S) -> int:
+    """SIGINT, then wait as long as the recorder makes progress (drains, writes the summary). One
+    that stalls for `stall_s` is killed and its bag repaired."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    seen, since = None, time.monotonic()
+    while proc.poll() is None:
+        now_seen = _activity(proc.pid, bag_dir)
+        if now_seen != seen:
+            seen, since = now_seen, time.monotonic()
+        elif time.monotonic() - since > stall_s:
+            proc.kill()
+            proc.wait()
+            from glider_msgs_py.bag import repair_bag
+            report = repair_bag(bag_dir)
+            print(f"recorder_node stalled for {stall_s:.0f} s and was killed; bag repaired: "
+                  f"{report}", file=sys.stderr)
+            break
+        time.sleep(0.2)
     return proc.returncode
 
 
@@ -79,8 +123,10 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     log_dir.mkdir(parents=True, exist_ok=True)
     params = load_yaml(params_file)                  # a resolved copy: the scenario as an absolute path
     params["/**"]["ros__parameters"]["scenario"] = str(scenario_path)
+    dynamics = params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})
+    dynamics["actuator_wait_s"] = 0.0                 # the actuator nodes are started here: wait for them
     if not record:
-        params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})["wait_for_recorder"] = False
+        dynamics["wait_for_recorder"] = False
     params_file = log_dir / "params.yaml"
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     procs: dict[str, subprocess.Popen] = {}
@@ -115,8 +161,11 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
             time.sleep(0.05)
         wall = time.perf_counter() - t0
     finally:
-        order = [n for n in procs if n != "recorder_node"] + (["recorder_node"] if "recorder_node" in procs else [])
-        codes = {name: _stop(procs[name]) for name in order}
+        recorder = "recorder_node" if "recorder_node" in procs else "graph" if single_process and record else None
+        others = [n for n in procs if n != recorder]
+        codes = dict(zip(others, _stop([procs[n] for n in others])))
+        if recorder in procs:
+            codes[recorder] = stop_recorder(procs[recorder], out_dir)
     return {"wall_s": wall, "exit_codes": codes, "bag": str(out_dir), "logs": str(log_dir),
             "scenario": str(scenario_path)}
 

@@ -346,3 +346,70 @@ def test_file_cut_inside_header_or_empty(tmp_path):
     assert read_bag(p) == []
     with pytest.raises(FileNotFoundError):
         read_bag(tmp_path / "missing")
+
+
+# ------------------------------------------------------------------------------ repair
+
+
+def _rosbags_read(bag_dir):
+    """(topic, log time, message) of every message, read by rosbags' AnyReader (third party)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    with AnyReader([bag_dir], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+
+
+def test_repair_keeps_every_complete_chunk_and_third_party_readers_open_it(tmp_path):
+    """A recording cut inside its 7th chunk (as a SIGKILL leaves it: no summary, no end magic)."""
+    bag_dir = tmp_path / "killed"
+    w, sent = _write_sample(bag_dir, seconds=10)
+    meta_before = (bag_dir / "metadata.yaml").read_text()
+    with open(w.path, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    c = chunks[6]
+    w.path.write_bytes(w.path.read_bytes()[:c.chunk_start_offset + c.chunk_length // 2])
+    assert not bag.mcap_readable(w.path)
+    from rosbags.highlevel import AnyReaderError
+    with pytest.raises(AnyReaderError, match="end magic"):
+        _rosbags_read(bag_dir)
+
+    report = bag.repair_bag(bag_dir)
+    assert report["status"] == "repaired" and report["messages"] == 6 * 30
+    assert bag.mcap_readable(w.path)
+    got = _rosbags_read(bag_dir)
+    assert [(topic, t) for topic, t, _m in got] == [(topic, t) for topic, t, _m in sent[:180]]
+    assert [m.data for topic, _t, m in got if topic == "/glider/depth"] == [0.25 * k for k in range(60)]
+    with open(w.path, "rb") as f:                                # the mcap package, with its summary
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_summary().statistics.message_count == 180
+        assert sum(1 for _ in reader.iter_decoded_messages()) == 180
+    info = bag.read_metadata(bag_dir)
+    assert info["message_count"] == 180 == info["files"][0]["message_count"]
+    assert {e["topic_metadata"]["name"]: e["message_count"] for e in info["topics_with_message_count"]} \
+        == {"/glider/imu": 60, "/glider/depth": 60, "/glider/odom": 60}
+    assert info["duration"]["nanoseconds"] == 59 * S // 10
+    assert "glider_sim.repaired" in info["custom_data"]
+    assert meta_before != (bag_dir / "metadata.yaml").read_text()
+    assert not (bag_dir / ".repair").exists()
+    assert bag.repair_bag(bag_dir)["status"] == "complete"      # a second repair changes nothing
+
+
+def test_repair_of_a_complete_bag_changes_nothing(tmp_path):
+    w, _ = _write_sample(tmp_path / "whole", seconds=2)
+    before = w.path.read_bytes(), (tmp_path / "whole/metadata.yaml").read_text()
+    assert bag.repair_bag(tmp_path / "whole") == {"bag": str(tmp_path / "whole"), "status": "complete",
+                                                  "messages": None}
+    assert (w.path.read_bytes(), (tmp_path / "whole/metadata.yaml").read_text()) == before
+
+
+def test_bag_cli_info_and_repair(tmp_path, capsys):
+    from glider_sim.cli import main
+    w, _ = _write_sample(tmp_path / "b", seconds=3)
+    w.path.write_bytes(w.path.read_bytes()[:-100])
+    assert main(["bag", "info", str(tmp_path / "b")]) == 1          # not readable by other readers
+    assert '"readable_by_mcap_readers": false' in capsys.readouterr().out
+    assert main(["bag", "repair", str(tmp_path / "b")]) == 0
+    assert "repaired: 90 messages on 3 topics" in capsys.readouterr().out
+    assert main(["bag", "info", str(tmp_path / "b")]) == 0
+    assert main(["bag", "repair", str(tmp_path / "nowhere")]) == 2
+    assert "no bag at" in capsys.readouterr().err

@@ -5,7 +5,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 ROS_MODULES = ("rclpy", "rosgraph_msgs", "sensor_msgs", "nav_msgs", "std_msgs", "std_srvs",
                "diagnostic_msgs", "geometry_msgs", "builtin_interfaces", "glider_msgs_py")
-BAG_IO = "glider_msgs_py.bag"        # MCAP bag I/O on the mcap package alone: not ROS
+# MCAP bag I/O on the mcap package alone, and the graph's vocabulary (topic names): not ROS
+PURE = ("glider_msgs_py.bag", "glider_msgs_py.names")
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -15,15 +16,19 @@ def imported_modules(path: Path) -> set[str]:
         if isinstance(node, ast.Import):
             names.update(alias.name.split(".")[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0] if node.module != BAG_IO else BAG_IO)
+            if node.module == "glider_msgs_py":
+                names.update(f"glider_msgs_py.{alias.name}" for alias in node.names)
+            else:
+                names.add(node.module if node.module in PURE else node.module.split(".")[0])
     return names
 
 
-def test_bag_io_imports_no_ros_at_module_level():
-    tree = ast.parse((ROOT / "glider_msgs_py/bag.py").read_text())
-    top = {n.module.split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
-    top |= {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names}
-    assert not top & set(ROS_MODULES)
+def test_bag_io_and_names_import_no_ros_at_module_level():
+    for module in PURE:
+        tree = ast.parse((ROOT / (module.replace(".", "/") + ".py")).read_text())
+        top = {n.module.split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
+        top |= {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names}
+        assert not top & set(ROS_MODULES), module
 
 
 def test_engine_and_control_have_no_ros_imports():
@@ -31,7 +36,7 @@ def test_engine_and_control_have_no_ros_imports():
     files += list((ROOT / "glider_control").rglob("*.py"))
     assert len(files) > 10
     for path in files:
-        ros = imported_modules(path) & set(ROS_MODULES)
+        ros = {m for m in imported_modules(path) if m.split(".")[0] in ROS_MODULES and m not in PURE}
         # the CLI's launch/replay commands and the launcher start nodes as processes; bag readers
         # (the launch summary, the mission report, the gap workflow) use glider_msgs_py.bag only
         allowed = set()

@@ -246,7 +246,7 @@ def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
     topic (the unstamped depth at its tick's sim time): no message was lost to a recorder that
     subscribed late or fell behind."""
     from glider_msgs_py.bag import read_bag, stamp_ns
-    from glider_sim.nodes.lockstep import lockstep_gaps
+    from glider_sim.lockstep import lockstep_gaps
     acks = [stamp_ns(d) for topic, _, _, d in read_bag(multi_process_bag) if topic == "/glider/tick_ack"]
     assert max(acks) > 500e9                                  # the whole yo, not a stub run
     assert lockstep_gaps(multi_process_bag, actuators=actuator_nodes()) == {}
@@ -256,7 +256,7 @@ def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
     """The completeness check itself: the same bag with one IMU message and one joint state
     left out is reported, with the tick."""
     from glider_msgs_py.bag import BagWriter, bag_topics, read_bag, stamp_ns
-    from glider_sim.nodes.lockstep import lockstep_gaps
+    from glider_sim.lockstep import lockstep_gaps
     writer = BagWriter(tmp_path / "holed")
     for topic, type_name in bag_topics(multi_process_bag).items():
         writer.add_topic(topic, type_name)
@@ -279,7 +279,7 @@ def test_real_time_factor_paces_the_graph(tmp_path):
     stall either; the bag is still complete."""
     from glider_msgs_py.bag import read_bag, stamp_ns
     from glider_sim.launcher import launch
-    from glider_sim.nodes.lockstep import lockstep_gaps
+    from glider_sim.lockstep import lockstep_gaps
     path = params_file(tmp_path)
     path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
     result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
@@ -291,7 +291,7 @@ def test_real_time_factor_paces_the_graph(tmp_path):
 
 
 def test_single_process_graph_matches_engine(tmp_path):
-    from glider_sim.nodes.lockstep import lockstep_gaps
+    from glider_sim.lockstep import lockstep_gaps
     bag = run_graph(tmp_path, 45, single_process=True)
     assert_matches_engine(bag)
     assert lockstep_gaps(bag, actuators=actuator_nodes()) == {}       # the last tick too
@@ -321,3 +321,68 @@ def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
         client.close()
     assert got_imu == recorded
     assert got_depth == depths
+
+
+def _pid_of(module: str, marker: str, timeout: float = 60.0) -> int:
+    """The pid of the running `python -m module` whose command line holds `marker`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if module.encode() in cmd and any(marker.encode() in part for part in cmd):
+                return int(pid)
+        time.sleep(0.1)
+    raise AssertionError(f"no {module} process with {marker}")
+
+
+def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
+    """Flow control: while the recorder is stopped (SIGSTOP, as a recorder starved of CPU on a
+    loaded machine), /clock runs at most recorder_window_ticks ahead of what it has written, then
+    the run goes on; the bag is complete tick by tick and the dynamics node said why it waited."""
+    import threading
+
+    from rosgraph_msgs.msg import Clock
+
+    from glider_msgs_py import names
+    from glider_sim.launcher import launch
+    from glider_sim.lockstep import RECORDER_WINDOW_TICKS, lockstep_gaps
+    domain, out = 48, tmp_path / "bag"
+    result = {}
+    runner = threading.Thread(target=lambda: result.update(launch(params_file(tmp_path), out, timeout_s=300,
+                                                                  env={"ROS_DOMAIN_ID": str(domain)})))
+    client = RosClient(domain)
+    clock = []
+    client.node.create_subscription(Clock, names.CLOCK, lambda m: clock.append(m.clock.sec), names.reliable_qos())
+    runner.start()
+    recorder = None
+    try:
+        recorder = _pid_of("glider_sim.nodes.recorder_node", f"output:={out}")
+        assert client.spin(120, until=lambda: clock and clock[-1] >= 100), "the graph did not start"
+        os.kill(recorder, signal.SIGSTOP)
+        at_stop = clock[-1]                              # the recorder has written no further
+        last_change = time.monotonic()
+        seen = at_stop
+        while time.monotonic() - last_change < 3.0:      # until /clock stands still for 3 s
+            client.spin(0.2)
+            if clock[-1] != seen:
+                seen, last_change = clock[-1], time.monotonic()
+            assert seen <= at_stop + 5 * RECORDER_WINDOW_TICKS, "the graph does not wait"
+        assert at_stop < seen <= at_stop + RECORDER_WINDOW_TICKS + 10, (at_stop, seen)
+        client.spin(3.0)                                 # past max_wait_s: it says why it waits
+        assert clock[-1] == seen
+        os.kill(recorder, signal.SIGCONT)
+    finally:
+        if recorder is not None:
+            os.kill(recorder, signal.SIGCONT)
+        runner.join(300)
+        client.close()
+    assert all(code == 0 for code in result["exit_codes"].values()), result
+    from glider_msgs_py.bag import read_bag, stamp_ns
+    acks = [stamp_ns(d) for topic, _, _, d in read_bag(out) if topic == names.TICK_ACK]
+    assert max(acks) > 1000e9                            # then it went on to the end of the yo
+    assert lockstep_gaps(out, actuators=actuator_nodes()) == {}
+    log = (tmp_path / "bag_logs/dynamics_node.log").read_text()
+    assert "for the recorder: it has written up to" in log

@@ -1,8 +1,13 @@
 """mission_node in the ROS 2 graph (real rclpy, Fast DDS on loopback): the default mission gives the
-engine's state sequence and surfacings; services and parameters drive it."""
+engine's state sequence and surfacings, and its recording is complete on a loaded machine; services
+and parameters drive it."""
+import contextlib
 import math
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -21,16 +26,65 @@ def engine_run():
     return MissionRunner(load_mission(MISSION)).run()
 
 
+LOAD_S = 90.0          # wall seconds the two CPU-bound processes run beside the graph
+
+
+@contextlib.contextmanager
+def busy_cores(seconds: float, count: int = 2):
+    """`count` CPU-bound processes (each in its own process group) for at most `seconds`."""
+    code = f"import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
+    procs = [subprocess.Popen([sys.executable, "-c", code], start_new_session=True) for _ in range(count)]
+    try:
+        yield procs
+    finally:
+        for proc in procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
 @pytest.fixture(scope="module")
-def graph_track(tmp_path_factory):
-    from glider_control import report
-    from glider_control.config import load_mission
+def loaded_run(tmp_path_factory):
+    """The default mission through the multi-process graph, recorded, while two CPU-bound processes
+    hold both cores for the first LOAD_S seconds."""
     from glider_sim.launcher import launch
     out = tmp_path_factory.mktemp("mission") / "bag"
-    result = launch(PARAMS, out, timeout_s=900, env={"ROS_DOMAIN_ID": "61"})
+    start = time.monotonic()
+    with busy_cores(LOAD_S):
+        result = launch(PARAMS, out, timeout_s=1200, env={"ROS_DOMAIN_ID": "61"})
     assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert time.monotonic() - start > LOAD_S                 # the graph ran loaded the whole LOAD_S
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph_track(loaded_run):
+    from glider_control import report
+    from glider_control.config import load_mission
     mission = load_mission(MISSION)
-    return report.from_bag(out, mission.config, mission.scenario.environment), mission
+    return report.from_bag(loaded_run, mission.config, mission.scenario.environment), mission
+
+
+def test_recording_on_a_loaded_machine_is_complete_and_opens_in_rosbags(loaded_run):
+    """Flow control: the load slows the graph instead of losing data. Every tick is in the bag,
+    and rosbags (a third-party reader that needs the MCAP summary and end magic) opens it."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from glider_msgs_py.bag import read_metadata
+    from glider_sim.lockstep import lockstep_gaps
+    assert lockstep_gaps(loaded_run, actuators=3) == {}       # pump, battery, roll mass
+    with AnyReader([loaded_run], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        counts = {}
+        for connection, _t, _raw in reader.messages():
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+        depths = [reader.deserialize(raw, c.msgtype).data
+                  for c, _t, raw in reader.messages(connections=[c for c in reader.connections
+                                                                 if c.topic == "/glider/depth"])]
+    assert counts["/glider/tick_ack"] > 60_000                # the whole 18.7 h mission, at 1 s ticks
+    assert max(depths) > 2900.0                               # down to the 3000 m seabed
+    meta = read_metadata(loaded_run)
+    assert meta["message_count"] == sum(counts.values())
 
 
 def test_mission_node_is_installed_for_ros2_run():

@@ -49,14 +49,16 @@ def _spawn(module, params, domain, log_path):
     log = open(log_path, "wb")
     try:
         return subprocess.Popen(args, cwd=ROOT, env=_env(domain), stdout=log,
-                                stderr=subprocess.STDOUT)
+                                stderr=subprocess.STDOUT, start_new_session=True)
     finally:
         log.close()                       # the child keeps its own descriptor
 
 
 def _kill(proc):
+    """End the process's group (it was started in its own, as a terminal's Ctrl-C would reach it)."""
     if proc is not None and proc.poll() is None:
-        proc.kill()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
 
 
@@ -82,6 +84,15 @@ def _ros(domain, monkeypatch, name):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _policies(pid):
+    """Scheduling policy -> names of the process's threads under it."""
+    out = {os.SCHED_IDLE: [], os.SCHED_OTHER: []}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        name = Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip()
+        out.setdefault(os.sched_getscheduler(int(tid)), []).append(name)
+    return out
 
 
 def _spin_until(executor, cond, timeout, proc=None, log_path=None, what="condition"):
@@ -162,10 +173,12 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
             proc = _spawn("glider_sim.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path)
-            # on its own, every thread of the recorder (DDS ones too) runs at idle priority
-            threads = os.listdir(f"/proc/{proc.pid}/task")
-            assert len(threads) > 1
-            assert {os.sched_getscheduler(int(tid)) for tid in threads} == {os.SCHED_IDLE}
+            # on its own, every thread of the recorder (DDS ones too) runs at idle priority, but
+            # for the watchdog that raises it while it is starved of CPU
+            _spin_until(executor, lambda: len(_policies(proc.pid)[os.SCHED_IDLE]) > 1, 10.0, proc,
+                        log_path, "idle priority")
+            policies = _policies(proc.pid)
+            assert policies[os.SCHED_OTHER] == ["priority_watch"], policies
             _publish_ticks(node, executor, pubs, ticks)
             time.sleep(0.5)
             proc.send_signal(signal.SIGINT)
@@ -241,6 +254,40 @@ def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):
     clock_times = [t for topic, _ty, t, _d in messages if topic == CLOCK]
     assert clock_times == [t for t, _v in sent[:len(clock_times)]]
     assert len(clock_times) >= 25
+
+
+def test_a_stalled_recorder_is_killed_and_its_bag_repaired(tmp_path, monkeypatch):
+    """The launcher's stop: a recorder that makes no progress at all (here SIGSTOPped) for
+    `stall_s` is SIGKILLed, and its bag is repaired into one that third-party readers open."""
+    from glider_sim.launcher import stop_recorder
+    domain, ticks = 76, 40
+    bag_dir = tmp_path / "stalled"
+    log_path = tmp_path / "recorder.log"
+    proc = None
+    with _ros(domain, monkeypatch, "test_pub_stall") as (node, executor):
+        pubs = _make_publishers(node)
+        try:
+            proc = _spawn("glider_sim.nodes.recorder_node",
+                          {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
+            _wait_recorder(executor, pubs, proc, log_path)
+            _publish_ticks(node, executor, pubs, ticks)
+            time.sleep(0.5)
+            proc.send_signal(signal.SIGSTOP)
+            start = time.monotonic()
+            assert stop_recorder(proc, bag_dir, stall_s=2.0) == -signal.SIGKILL
+            assert 2.0 <= time.monotonic() - start < 10.0
+        finally:
+            _kill(proc)
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    with AnyReader([bag_dir], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        got = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+    depth = [m.data for topic, _t, m in got if topic == DEPTH]
+    assert depth == [_depth(k) for k in range(1, len(depth) + 1)]          # a clean prefix
+    assert len(depth) >= ticks - 12, _log(log_path)      # all but the last chunk (1 s = 10 ticks)
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == len(got) and "glider_sim.repaired" in info["custom_data"]
 
 
 # --------------------------------------------------------------------------- replay

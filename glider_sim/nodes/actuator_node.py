@@ -19,10 +19,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
-from glider_sim.nodes.lockstep import publishers_matched
-
-POWER_PERIOD_S = 10.0
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, ActuatorReporter, run_nodes, scenario_parameter
+from glider_sim.nodes.readiness import publishers_matched
 
 
 class ActuatorNode(Node):
@@ -40,12 +38,12 @@ class ActuatorNode(Node):
         apply_effects(effects, EffectTargets(vehicle.param_vector(), None, acts))
         self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
         self.name = actuator
-        cmd_topic, self.joint, unit = names.ACTUATOR_TOPICS[actuator]
-        self.piston_area = getattr(self.act, "piston_area_m2", 0.0)
+        cmd_topic, _, unit = names.ACTUATOR_TOPICS[actuator]
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
         self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, pub_qos)
         self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, pub_qos)
+        self.reporter = ActuatorReporter(actuator, self.act, self.joint_pub, self.power_pub)
         self.create_subscription(Float64, cmd_topic, self._on_command, qos)
         self.create_subscription(Clock, names.CLOCK, self._on_clock, qos)
         if actuator == "pump":                      # only the pump's rates depend on depth and pressure
@@ -54,8 +52,6 @@ class ActuatorNode(Node):
         self.depth = 0.0
         self.pressure = 0.0
         self.t = None
-        self.last_power = None
-        self.next_power_t = 0.0
         self.matched = False
         self.get_logger().info(f"{actuator}: command {cmd_topic} [{unit}]")
 
@@ -86,20 +82,7 @@ class ActuatorNode(Node):
         if self.t is not None and t > self.t:
             self.act.step(t - self.t, self.depth, self.pressure)
         self.t = t if self.t is None else max(self.t, t)
-        joints = [self.joint]
-        positions = [self.act.position]
-        velocities = [self.act.velocity]
-        efforts = [self.pressure * self.piston_area if self.name == "pump" else 0.0]   # hydraulic load [N]
-        if self.name == "wingtip":
-            joints.append("wingtip_actual_deg")
-            positions.append(self.act.actual)
-            velocities.append(self.act.velocity)
-            efforts.append(0.0)
-        self.joint_pub.publish(convert.joint_state(joints, positions, velocities, efforts, t))
-        if self.act.power_w != self.last_power or t >= self.next_power_t:   # on change, else every 10 s
-            self.power_pub.publish(convert.power_status(self.name, self.act.power_w, self.act.energy_j, t))
-            self.last_power = self.act.power_w
-            self.next_power_t = t + POWER_PERIOD_S
+        self.reporter.publish(t, self.pressure)
 
 
 def _main(actuator: str):

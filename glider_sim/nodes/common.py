@@ -14,15 +14,10 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+from glider_sim.lockstep import ACK_TIMEOUT_S, RECORD_DEPTH, RECORDER_WINDOW_TICKS  # noqa: F401
 
-# History depth of the graph's publishers and of the recorder's subscriptions. Reliable keep-last
-# only repairs losses within the history, so a recorder that falls behind the lockstep chain by more
-# than this many messages of a topic (it runs at lower priority, on a shared machine) would lose
-# data: 10,000 ticks is 20 s at 500x real time.
-RECORD_DEPTH = 10_000
-ACK_TIMEOUT_S = 10.0     # at exit, how long a node waits for readers to take what it published
-                         # (glider_sim.launcher sends SIGKILL after 15 s)
+SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+POWER_PERIOD_S = 10.0    # an actuator's power is published on change, else this often (sim time)
 
 
 class NodeConfigError(RuntimeError):
@@ -121,3 +116,35 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class ActuatorReporter:
+    """Publishes one actuator emulator's report: its JointState (position as the vehicle reports it,
+    velocity, hydraulic effort; the wingtip adds its true deflection as `wingtip_actual_deg`) and
+    its power, on change or every POWER_PERIOD_S. Used by the actuator nodes and by dynamics_node
+    for the actuators it runs itself."""
+
+    def __init__(self, name: str, actuator, joint_pub, power_pub):
+        from glider_msgs_py import names
+        self.name, self.act = name, actuator
+        self.joint = names.ACTUATOR_TOPICS[name][1]
+        self.joint_pub, self.power_pub = joint_pub, power_pub
+        self.piston_area = getattr(actuator, "piston_area_m2", 0.0)
+        self.last_power = None
+        self.next_power_t = 0.0
+
+    def publish(self, t: float, pressure_pa: float) -> None:
+        from glider_msgs_py import convert
+        act = self.act
+        joints, positions, velocities = [self.joint], [act.position], [act.velocity]
+        efforts = [pressure_pa * self.piston_area]               # hydraulic load [N] (pump only)
+        if self.name == "wingtip":
+            joints.append("wingtip_actual_deg")
+            positions.append(act.actual)
+            velocities.append(act.velocity)
+            efforts.append(0.0)
+        self.joint_pub.publish(convert.joint_state(joints, positions, velocities, efforts, t))
+        if act.power_w != self.last_power or t >= self.next_power_t:
+            self.power_pub.publish(convert.power_status(self.name, act.power_w, act.energy_j, t))
+            self.last_power = act.power_w
+            self.next_power_t = t + POWER_PERIOD_S

@@ -24,7 +24,7 @@ from std_srvs.srv import Trigger
 
 from glider_msgs_py import convert, names
 from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes
-from glider_sim.nodes.lockstep import publishers_matched
+from glider_sim.nodes.readiness import publishers_matched
 
 DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diagnostics
 CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg": "circle_lon_deg",

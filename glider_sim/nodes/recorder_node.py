@@ -9,7 +9,8 @@ Parameters
   discovery_period_s  0.5: how often (wall time) the graph is searched for new topics
   take_period_s       0.02: how often (wall time) the subscriptions are emptied into the bag
   idle_priority       true: as its own process (not composed), run every thread under Linux
-                      SCHED_IDLE, only on CPU time the lockstep chain leaves free
+                      SCHED_IDLE, only on CPU time the lockstep chain leaves free; while it
+                      is starved of CPU (a loaded machine) it runs at normal priority
 
 Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped
 messages (/clock, Header-first types) at their own stamp, others at the last /clock published
@@ -19,6 +20,9 @@ the recorder wakes ~50 times a second instead of ~6000. At idle priority it also
 core from the lockstep chain. The subscriptions keep common.RECORD_DEPTH messages, and so do the
 graph's publishers, which also wait at exit until the recorder has them: the recorder may fall
 behind without losing data.
+After each batch it publishes on /recorder/progress (std_msgs/Header, transient local) the last
+/clock it has written: dynamics_node runs at most `recorder_window_ticks` ahead of it (flow
+control), so however slow the recorder is, the graph slows down and nothing is lost.
 SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and closes the bag.
 
     python -m glider_sim.nodes.recorder_node --ros-args -p output:=/tmp/run1
@@ -28,6 +32,9 @@ from __future__ import annotations
 import bisect
 import os
 import sys
+import threading
+import time
+from pathlib import Path
 from typing import Dict, List, Optional
 
 from rclpy.clock import Clock, ClockType
@@ -36,11 +43,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
+from std_msgs.msg import Header
+
 from glider_msgs_py.bag import BagWriter, message_class, stamp_ns, starts_with_stamp
-from glider_msgs_py.names import CLOCK, RECORDER_READER, reliable_qos
+from glider_msgs_py.names import CLOCK, RECORDER_PROGRESS, RECORDER_READER, latched_qos, reliable_qos
 from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, declare, run_nodes
 
-SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events")
+SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events", RECORDER_PROGRESS)
+WATCHDOG_THREAD = "priority_watch"
 CLOCK_HISTORY = 20_000      # recent /clock (source timestamp, sim time) pairs kept for log times
 
 
@@ -81,8 +91,13 @@ class RecorderNode(Node):
         self.idle_priority = declare(self, "idle_priority", True)
 
         self.writer = BagWriter(output, chunk_period_s=chunk_period)
+        self._progress_pub = self.create_publisher(Header, RECORDER_PROGRESS, latched_qos())
+        self._progress = None                        # sim time [ns] of the last progress sent
+        self.last_take: Optional[float] = None       # wall time of the last batch (priority watchdog)
         self._clock_sent: List[int] = []             # source timestamps (wall ns) of recent /clock
         self._clock_sim: List[int] = []              # ... and the sim times they carried
+        self._last_clock_sent = -1                   # source timestamp of the newest /clock taken
+        self._unstamped: List[tuple] = []            # (sent, topic, data) waiting for a later /clock
         self._stamped: Dict[str, bool] = {}
         self._subs: Dict[str, object] = {}           # topic -> subscription, /clock last
         self._failed: Dict[str, str] = {}
@@ -142,10 +157,12 @@ class RecorderNode(Node):
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     # ------------------------------------------------------------------ data
-    def take_all(self) -> int:
-        """Take every message the subscriptions hold and log them in publication order (source
-        timestamp, /clock first on a tie). /clock is taken last, so the /clock that preceded any
-        message taken here is taken too. Returns the number of messages logged."""
+    def take_all(self, final: bool = False) -> int:
+        """Take every message the subscriptions hold and log them at sim time, in order. Stamped
+        messages carry their time. An unstamped one is logged at the last /clock published before
+        it (by source timestamp); DDS delivers one writer's messages in order, so that /clock is
+        known once a /clock published after the message has arrived: until then (or the end,
+        `final`) the message waits. Returns the number of messages taken."""
         if self._finished:
             return 0
         batch = []
@@ -159,19 +176,50 @@ class RecorderNode(Node):
                     data, info = taken
                     batch.append((info["source_timestamp"], not is_clock, len(batch), topic, data))
         batch.sort()
-        write = self.writer.write
+        out = []
+        clocked = CLOCK in self._subs
         for sent, not_clock, _, topic, data in batch:
             if self._stamped[topic] and len(data) >= 12:
                 t = stamp_ns(data)
-                if not not_clock and (not self._clock_sim or t > self._clock_sim[-1]):
-                    self._clock_sent.append(sent)
-                    self._clock_sim.append(t)
+                if not not_clock:
+                    self._last_clock_sent = max(self._last_clock_sent, sent)
+                    if not self._clock_sim or t > self._clock_sim[-1]:
+                        self._clock_sent.append(sent)
+                        self._clock_sim.append(t)
+                out.append((t, topic, data))
+            elif clocked:
+                self._unstamped.append((sent, topic, data))
+            else:                                     # no /clock recorded: the node's own sim time
+                out.append((self.get_clock().now().nanoseconds, topic, data))
+        waiting = []
+        for sent, topic, data in self._unstamped:
+            if final or sent < self._last_clock_sent:
+                out.append((self._sim_time_at(sent), topic, data))
             else:
-                t = self._sim_time_at(sent)
+                waiting.append((sent, topic, data))
+        self._unstamped = waiting
+        out.sort(key=lambda m: m[0])                  # stable: publication order within a time
+        write = self.writer.write
+        for t, topic, data in out:
             write(topic, data, t)
         if len(self._clock_sent) > CLOCK_HISTORY:
             del self._clock_sent[:CLOCK_HISTORY // 2], self._clock_sim[:CLOCK_HISTORY // 2]
+        self._publish_progress()
+        self.last_take = time.monotonic()
         return len(batch)
+
+    def _publish_progress(self) -> None:
+        """The last /clock written (or, when /clock is not recorded, the node's sim time)."""
+        if CLOCK in self._subs:
+            t = self._clock_sim[-1] if self._clock_sim else None
+        else:
+            t = self.get_clock().now().nanoseconds
+        if t is not None and t != self._progress:
+            self._progress = t
+            sec, nanosec = divmod(t, 1_000_000_000)
+            msg = Header(frame_id=self.get_name())
+            msg.stamp.sec, msg.stamp.nanosec = sec, nanosec
+            self._progress_pub.publish(msg)
 
     def _sim_time_at(self, sent_ns: int) -> int:
         """Sim time when a message was published: the last /clock sent before it, or the node's
@@ -186,7 +234,7 @@ class RecorderNode(Node):
         if self._finished:
             return
         try:
-            self.take_all()
+            self.take_all(final=True)
         except Exception as exc:
             self.get_logger().warning(f"could not take the pending messages: {exc}")
         self._finished = True
@@ -205,21 +253,76 @@ def _never_called(_data) -> None:
     """The reader node's subscriptions need a callback; no executor ever runs it."""
 
 
-def run_at_idle_priority(node: Node) -> None:
-    """Every thread of this process (DDS receive threads included) under SCHED_IDLE: it runs
-    only when a core would otherwise idle, so it never delays the lockstep chain."""
-    try:
-        for tid in os.listdir("/proc/self/task"):
-            os.sched_setscheduler(int(tid), os.SCHED_IDLE, os.sched_param(0))
-    except (AttributeError, OSError) as exc:             # not Linux, or not allowed
-        node.get_logger().warning(f"recording at normal priority: {exc}")
+def set_priority(policy: int, keep: int | None = None) -> None:
+    """Every thread of this process (DDS receive threads included) but `keep` under `policy`."""
+    for tid in os.listdir("/proc/self/task"):
+        if int(tid) != keep:
+            try:
+                os.sched_setscheduler(int(tid), policy, os.sched_param(0))
+            except ProcessLookupError:                    # the thread has just ended
+                pass
+
+
+def may_leave_idle() -> bool:
+    """Linux lets a thread return from SCHED_IDLE to normal priority only with CAP_SYS_NICE
+    (root) or an RLIMIT_NICE that allows nice 0 (sched(7))."""
+    import resource
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_NICE)[0] >= 20
+
+
+class IdlePriority:
+    """SCHED_IDLE while the machine has CPU to spare, so recording never takes a core from the
+    lockstep chain; normal priority while starved (no batch taken for `starved_s`: other work holds
+    every core), and idle again after `calm_s` of regular batches. The deciding watchdog thread
+    stays at normal priority. Under flow control a recorder starved for good would stall the graph,
+    so where it could not come back from SCHED_IDLE it stays at normal priority."""
+
+    def __init__(self, node: RecorderNode, starved_s: float = 0.5, calm_s: float = 10.0):
+        self.node, self.starved_s, self.calm_s = node, starved_s, calm_s
+        self.idle = False
+        self.boosts = 0
+        if not may_leave_idle():
+            node.get_logger().warning("recording at normal priority: this user may not return a "
+                                      "thread from SCHED_IDLE (no CAP_SYS_NICE, RLIMIT_NICE < 20)")
+            return
+        self.calm_since = time.monotonic()
+        self._thread = threading.Thread(target=self._watch, name="priority_watchdog", daemon=True)
+        self._thread.start()
+
+    def _set(self, idle: bool) -> None:
+        set_priority(os.SCHED_IDLE if idle else os.SCHED_OTHER, keep=self._thread.native_id)
+        self.idle = idle
+
+    def _watch(self) -> None:
+        try:                                              # named for `top -H` and the tests
+            Path(f"/proc/self/task/{threading.get_native_id()}/comm").write_text(WATCHDOG_THREAD)
+        except OSError:
+            pass
+        try:
+            self._set(idle=True)
+        except OSError as exc:                            # not allowed here after all
+            self.node.get_logger().warning(f"recording at normal priority: {exc}")
+            return
+        while True:
+            time.sleep(0.5)
+            now = time.monotonic()
+            last = self.node.last_take
+            if last is not None and now - last > self.starved_s:
+                self.calm_since = now
+                if self.idle:
+                    self._set(idle=False)
+                    self.boosts += 1
+                    self.node.get_logger().info("starved of CPU: recording at normal priority")
+            elif not self.idle and now - self.calm_since > self.calm_s:
+                self._set(idle=True)
+                self.node.get_logger().info("CPU to spare again: recording at idle priority")
 
 
 def main(argv=None) -> int:
     def standalone_recorder() -> RecorderNode:
         node = RecorderNode()
         if node.idle_priority:
-            run_at_idle_priority(node)
+            node.priority = IdlePriority(node)
         return node
     return run_nodes([standalone_recorder], argv)
 

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64, Header, String
 
 from glider_msgs_py import convert, names
 from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
-from glider_sim.nodes.lockstep import publishers_matched
+from glider_sim.nodes.readiness import publishers_matched
 from glider_sim.scenario import Schedule
 
 
