@@ -1,7 +1,8 @@
 """ament_python-style setup for the glider_sim package.
 
-Runtime dependencies are pinned in requirements.txt (installed by `make venv`),
-so install_requires is deliberately empty.
+`install_requires` declares what the package needs to run (with the ROS 2 Jazzy pip wheels), so a
+plain `pip install .` works; requirements.txt is the exact lock that `make` installs (and adds the
+test tools).
 """
 from glob import glob
 
@@ -20,7 +21,21 @@ setup(
                  "glider_msgs_py", "glider_msgs_py.*"],
         exclude=["test", "test.*"],
     ),
-    install_requires=[],
+    install_requires=[
+        "ros-jazzy-rclpy>=7.1",
+        "ros-jazzy-common-interfaces>=5.3",
+        "ros-jazzy-rmw-fastrtps-cpp>=8.4",          # rclpy fails to import without an RMW
+        "numpy>=2.0",
+        "scipy>=1.15",                              # scipy.optimize.elementwise
+        "numba>=0.61",
+        "mcap>=1.2",
+        "mcap-ros2-support>=0.5",
+        "PyYAML>=6.0",
+        "gsw>=3.6",
+        "matplotlib>=3.8",
+        "dbdreader>=0.6",
+        "tqdm>=4.60",
+    ],
     zip_safe=True,
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE_NAME]),

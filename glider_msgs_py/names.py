@@ -55,9 +55,15 @@ def reliable_qos(depth: int = 100):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
+# History of the state topics (mission state and diagnostics): a late subscriber gets up to this many
+# past messages, the newest last. More than a mission emits within the recorder's flow-control window,
+# so the recorder (which may lag that far) loses none of them either.
+STATE_HISTORY = 100
+
+
 def latched_qos(depth: int = 1):
-    """Reliable, transient local, keep-last: a late subscriber gets the last message at once (the ROS
-    convention for state; what `ros2 topic echo --qos-durability transient_local` asks for)."""
+    """Reliable, transient local, keep-last: a late subscriber gets the last `depth` messages at once
+    (the ROS convention for state; `ros2 topic echo --qos-durability transient_local` asks for it)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

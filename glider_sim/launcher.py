@@ -36,7 +36,8 @@ def ros_env(extra: dict | None = None) -> dict:
 
 
 def scenario_from_params(params_file: str | Path) -> Path:
-    """The scenario named under /** in a params file, resolved against that file's folder."""
+    """The scenario named under /** in a params file, found as the nodes find it (relative to that
+    file's folder first: glider_sim.resources.find_scenario)."""
     data = load_yaml(params_file)
     try:
         value = data["/**"]["ros__parameters"]["scenario"]
@@ -44,8 +45,8 @@ def scenario_from_params(params_file: str | Path) -> Path:
         raise ConfigError(params_file, "/**.ros__parameters.scenario", "is missing") from None
     if not isinstance(value, str):
         raise ConfigError(params_file, "/**.ros__parameters.scenario", f"must be a path, got {value!r}")
-    path = Path(value)
-    return path if path.is_absolute() else (Path(params_file).resolve().parent / path).resolve()
+    from .resources import find_scenario
+    return find_scenario(value, [params_file], field="/**.ros__parameters.scenario")
 
 
 def _node(module: str, params_file: Path, overrides: dict, *args: str) -> list[str]:

@@ -170,31 +170,28 @@ class Lockstep:
         return ("positions from " + ", ".join(f"{a}_node" for a in missing)) if missing else ""
 
     # ---- actions ------------------------------------------------------------------------
-    def advance(self, now: float, budget_s: float = 0.02, clock=None) -> list:
-        """Everything that can happen now, in order. Runs ticks until something must be waited
-        for, or for `budget_s` of wall time (`clock()` reads it; the caller then polls again)."""
+    def advance(self, now: float, max_ticks: int = 1) -> list:
+        """Everything that can happen now, in order, for at most `max_ticks` integrated ticks (the
+        caller performs them, then calls again while nothing needs waiting for)."""
         out: list = []
         if self.done:
             return out
-        clock = clock or (lambda: now)
-        deadline = now + budget_s
         if self.phase == "start":
             self._start(now, out)
-        while not self.done and self.phase != "start":
+        ticks = 0
+        while not self.done and self.phase != "start" and ticks < max_ticks:
             before = (self.phase, self.t, self.clock_t)
             if self.phase == "acks":
                 self._after_acks(now, out)
             if self.phase == "joints" and not self._missing(self.reported, self.external, self.clock_t):
                 self.t = self.clock_t
                 self.ticks += 1
+                ticks += 1
                 self.phase = "acks"
                 self.wait_since = now
                 out += [Integrate(self.t), Tick(self.t)]
             if (self.phase, self.t, self.clock_t) == before:
                 break                                    # blocked: wait for an event or a poll
-            now = clock()
-            if now > deadline:
-                break
         self._timeouts(now, out)
         return out
 

@@ -113,19 +113,15 @@ def test_alone_it_says_what_it_waits_for_then_runs_internal_actuators():
     assert ls.Integrate(1.0) in p.advance(11.0)
 
 
-def test_internal_actuators_run_at_once_and_ticks_run_in_a_loop():
+def test_internal_actuators_run_at_once_tick_by_tick():
     p = ls.Lockstep(1.0, ACTUATORS, internal_actuators=True, duration_s=100.0)
-    out = p.advance(0.0, budget_s=1.0)
-    assert out[0] == ls.UseInternal(frozenset(ACTUATORS))
-    assert [a.t for a in out if isinstance(a, ls.Integrate)] == [float(k) for k in range(1, 101)]
-    assert out[-1] == ls.Done() and p.done
-
-
-def test_wall_time_budget_ends_a_batch_of_ticks():
-    p = ls.Lockstep(1.0, ACTUATORS, internal_actuators=True)
-    wall = iter(range(1, 1000))                                  # each tick takes 1 s of wall time
-    out = p.advance(0.0, budget_s=4.5, clock=lambda: float(next(wall)))
-    assert len([a for a in out if isinstance(a, ls.Integrate)]) == 5   # the 5th ends past the budget
+    out = p.advance(0.0)
+    assert out[:2] == [ls.UseInternal(frozenset(ACTUATORS)), ls.Log("warning", out[1].text)]
+    assert out[2:] == [ls.Tick(0.0), ls.Clock(1.0), ls.Integrate(1.0), ls.Tick(1.0)]   # one tick a call
+    integrated = [1.0]
+    while not p.done:
+        integrated += [a.t for a in p.advance(0.0, max_ticks=7) if isinstance(a, ls.Integrate)]
+    assert integrated == [float(k) for k in range(1, 101)]
 
 
 def test_real_time_factor_paces_the_clock():

@@ -81,3 +81,49 @@ def test_ci_run_calls_make_test():
     assert "set -euo pipefail" in text
     assert re.search(r"^\s*(exec\s+)?make\s+test\s*$", text, re.M), ".ci/run must run `make test`"
     assert ci.stat().st_mode & stat.S_IXUSR, ".ci/run must be executable"
+
+
+def _install_requires():
+    import ast
+    tree = ast.parse((REPO / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == "install_requires":
+            return [ast.literal_eval(e) for e in node.value.elts]
+    raise AssertionError("setup.py has no install_requires")
+
+
+def test_install_requires_is_declared_and_the_lock_satisfies_it():
+    """setup.py declares the runtime dependencies; requirements.txt pins each one, inside the range."""
+    from packaging.requirements import Requirement
+    pins = _read_pins(REPO / "requirements.txt")
+    required = [Requirement(r) for r in _install_requires()]
+    names = {_norm(r.name) for r in required}
+    assert {"ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp", "numpy",
+            "scipy", "numba", "mcap", "pyyaml", "gsw", "dbdreader"} <= names
+    for req in required:
+        assert _norm(req.name) in pins, f"requirements.txt does not pin {req.name}"
+        assert req.specifier.contains(pins[_norm(req.name)]), f"{req} excludes the pinned {pins[_norm(req.name)]}"
+    assert not names & {"pytest", "rosbags", "ruff", "gliderflight"}      # test and bench tools stay out
+
+
+def test_pip_install_in_a_bare_venv_gives_a_working_cli(tmp_path):
+    """`pip install .` outside make, in a new venv: the dependencies come with it and the CLI runs."""
+    import subprocess
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    pip = subprocess.run([str(venv / "bin/python"), "-m", "pip", "install", "-q", str(REPO)],
+                         capture_output=True, text=True, timeout=1200)
+    assert pip.returncode == 0, pip.stderr[-3000:]
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
+    out = subprocess.run([str(venv / "bin/glider-sim"), "steady", "--vehicle",
+                          str(venv / "share/glider_sim/config/vehicles/slocum_zhou.yaml"),
+                          "--pump-cc", "-233", "--battery-mm", "8.5", "--json"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    import json
+    result = json.loads(out.stdout)
+    assert result["speed_mps"] == __import__("pytest").approx(0.5466, abs=5e-4)   # Zhou 2012: 0.547 m/s
+    probe = subprocess.run([str(venv / "bin/python"), "-c", "import rclpy, glider_sim.nodes.dynamics_node"],
+                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert probe.returncode == 0, probe.stderr[-3000:]

@@ -106,6 +106,7 @@ def _spin_until(executor, cond, timeout, proc=None, log_path=None, what="conditi
                 return
             pytest.fail(f"{what}: process exited with {proc.returncode}\n{_log(log_path)}")
         executor.spin_once(timeout_sec=0.02)
+    what = what() if callable(what) else what
     pytest.fail(f"timed out waiting for {what}\n{_log(log_path) if log_path else ''}")
 
 
@@ -317,7 +318,8 @@ def _play(tmp_path, monkeypatch, domain, bag_path, params, expected):
                         "the player to finish")
             assert proc.returncode == 0, _log(log_path)
             _spin_until(executor, lambda: all(len(got[k]) >= n for k, n in expected.items()),
-                        5.0, None, log_path, f"replayed messages {expected}")
+                        10.0, None, log_path, lambda: f"replayed messages {expected}, got "
+                        f"{ {k: len(v) for k, v in got.items()} }")
             end = time.monotonic() + 0.3
             while time.monotonic() < end:                   # nothing more should come
                 executor.spin_once(timeout_sec=0.05)

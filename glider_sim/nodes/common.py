@@ -24,11 +24,18 @@ class NodeConfigError(RuntimeError):
     """A node's parameters are missing or have the wrong type; the message names them."""
 
 
+ROS_ARGV: list[str] = []           # the command line run_nodes was given (params files)
+
+
+def params_file_list(argv) -> list[str]:
+    """The --params-file arguments of a ROS command line."""
+    argv = list(argv or [])
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+
+
 def params_files(argv) -> str:
     """The --params-file arguments of a ROS command line, for error messages."""
-    argv = list(argv or [])
-    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
-    return ", ".join(files) or "<command line>"
+    return ", ".join(params_file_list(argv)) or "<command line>"
 
 
 def declare(node, name: str, default):
@@ -41,14 +48,19 @@ def declare(node, name: str, default):
                               f"(expected {type(default).__name__}): {exc}") from None
 
 
+def scenario_path_parameter(node, default: str) -> str:
+    """The file named by the node's 'scenario' parameter (`default` when unset), found as
+    glider_sim.resources.find_scenario does: relative to the --params-file's folder, the current
+    folder, or the package's config, or by name."""
+    from glider_sim.resources import find_scenario
+    value = declare(node, "scenario", "") or default
+    return str(find_scenario(value, params_file_list(ROS_ARGV or sys.argv)))
+
+
 def scenario_parameter(node):
     """Load the scenario named by the 'scenario' parameter (vehicle, environment, initial state)."""
     from glider_sim.scenario import load_scenario
-    from glider_sim.vehicle import config_path
-    path = declare(node, "scenario", "")
-    if not path:
-        path = str(config_path("scenarios/virtual_mooring_24h.yaml"))
-    return load_scenario(path)
+    return load_scenario(scenario_path_parameter(node, "scenarios/virtual_mooring_24h.yaml"))
 
 
 def _wait_for_acks(node, deadline: float) -> None:
@@ -70,6 +82,7 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
     """Init rclpy, build the nodes, spin them in one executor until a signal or until any node sets
     `done`; then call each node's `finish()` (if any, in reverse order) before shutdown. Returns the
     exit code."""
+    ROS_ARGV[:] = list(argv if argv is not None else sys.argv)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

@@ -30,6 +30,7 @@ from glider_sim.scenario import antenna_out
 RECORDED_TOPICS = (names.ODOM, names.PRESSURE, names.DEPTH, names.IMU, names.ALTIMETER, names.GPS_FIX,
                    names.STATUS, names.CLOCK, names.ACTUATORS, names.POWER)
 GRAPH_CHECK_S = 2.0           # wall time between graph queries once running
+BATCH_S = 0.003               # wall time of ticks run in one callback when nothing is waited for
 
 
 class DynamicsNode(Node):
@@ -137,7 +138,17 @@ class DynamicsNode(Node):
 
     # ---- protocol -> actions -----------------------------------------------------------------
     def _advance(self) -> None:
-        for action in self.protocol.advance(time.monotonic(), clock=time.monotonic):
+        """Perform what the protocol asks, tick by tick, for at most BATCH_S of wall time (then the
+        executor serves the other callbacks, a signal included, and the poll timer resumes)."""
+        deadline = time.monotonic() + BATCH_S
+        while True:
+            actions = self.protocol.advance(time.monotonic())
+            self._perform(actions)
+            if not any(isinstance(a, lockstep.Integrate) for a in actions) or time.monotonic() > deadline:
+                return
+
+    def _perform(self, actions: list) -> None:
+        for action in actions:
             if isinstance(action, lockstep.Clock):
                 self._publish_clock(action.t)
             elif isinstance(action, lockstep.Integrate):

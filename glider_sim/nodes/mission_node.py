@@ -23,7 +23,7 @@ from std_msgs.msg import Bool, Float64, Header, String
 from std_srvs.srv import Trigger
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes
+from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes, scenario_path_parameter
 from glider_sim.nodes.readiness import publishers_matched
 
 DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diagnostics
@@ -37,9 +37,7 @@ class MissionNode(Node):
         super().__init__("mission_node", parameter_overrides=SIM_TIME)
         from glider_control.config import load_mission
         from glider_control.mission import MissionController
-        from glider_sim.vehicle import config_path
-        path = declare(self, "scenario", "") or str(config_path("missions/virtual_mooring.yaml"))
-        self.mission = load_mission(path)
+        self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
         cfg = self.mission.config
         self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=declare(self, "autostart", True))
         for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
@@ -52,8 +50,10 @@ class MissionNode(Node):
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
         self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos) for a in self.ctl.fitted}
         self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
-        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, pub_qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE,      # latched
+                                               names.latched_qos(names.STATE_HISTORY))
+        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS,
+                                              names.latched_qos(names.STATE_HISTORY))
         self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
         self.create_subscription(Imu, names.IMU, self._on_imu, qos)

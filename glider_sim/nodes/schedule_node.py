@@ -36,7 +36,8 @@ class ScheduleNode(Node):
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
         self.cmd = {name: self.create_publisher(Float64, topic, pub_qos)
                     for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE,      # latched
+                                               names.latched_qos(names.STATE_HISTORY))
         self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
         self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.raw.get("actuators", {})]
