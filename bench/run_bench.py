@@ -78,6 +78,8 @@ def main() -> None:
     }
     from gap_bench import measure_gap              # the model-gap workflow on 4 h and 24 h datasets
     out.update(measure_gap())
+    from startup_bench import measure_startup      # `ros2 run glider_sim dynamics_node` to its first tick
+    out.update(measure_startup())
     print(json.dumps(out, indent=2))
 
 
