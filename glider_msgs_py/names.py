@@ -49,6 +49,20 @@ FRAME_ALTIMETER = "altimeter"
 FRAME_GPS = "gps"
 
 
+def vehicle_namespace(node_namespace: str) -> str:
+    """The vehicle a node belongs to: its ROS namespace (`-r __ns:=/glider1` in a fleet), or /glider
+    for a node in the root namespace (the single-vehicle graph)."""
+    return NAMESPACE if node_namespace in ("", "/") else "/" + node_namespace.strip("/")
+
+
+def in_namespace(topic: str, namespace: str) -> str:
+    """A vehicle topic or service of this module (/glider/...) in `namespace` (/glider1/...); /clock
+    and the recorder's topic are shared by the whole graph and stay as they are."""
+    if not topic.startswith(NAMESPACE + "/"):
+        return topic
+    return vehicle_namespace(namespace) + topic[len(NAMESPACE):]
+
+
 def reliable_qos(depth: int = 100):
     """Reliable, volatile, keep-last: used for every graph topic so that lockstep never loses a tick."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy

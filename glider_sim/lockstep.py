@@ -37,6 +37,18 @@ REPORT_EVERY_S = 5.0          # wall time between "still waiting for ..." messag
 START_CLOCK_PERIOD_S = 0.02   # wall time between the repeated /clock = 0 of the start
 
 
+def node_of(actuator: str) -> str:
+    """The node that runs an actuator: 'pump' -> 'pump_node', '/glider1/pump' -> '/glider1/pump_node'."""
+    return f"{actuator}_node"
+
+
+def run_hint(actuator: str) -> str:
+    """How to start an actuator's node: `ros2 run glider_sim pump_node [--ros-args -r __ns:=/glider1]`."""
+    namespace, _, name = actuator.rpartition("/")
+    remap = f" --ros-args -r __ns:={namespace}" if namespace else ""
+    return f"`ros2 run glider_sim {name}_node{remap}`"
+
+
 @dataclass(frozen=True)
 class Clock:
     """Publish /clock = t (then step the internal actuators to t and report them)."""
@@ -75,8 +87,9 @@ class Done:
 class Lockstep:
     """Events in (`reported`, `acked`, `recorder_progress`, `graph`), actions out (`advance`).
 
-    `actuators` are the actuator names the vehicle has; `controllers` the node names that must
-    acknowledge every tick. `actuator_wait_s` > 0: actuators whose node is not in the graph after
+    `actuators` are the actuator names the vehicle has ('pump'; in a fleet '/glider1/pump', run by
+    node '/glider1/pump_node'); `controllers` the node names that must acknowledge every tick. A
+    controller that leaves the graph (its mission is over) is no longer waited for. `actuator_wait_s` > 0: actuators whose node is not in the graph after
     that long (wall time) run internally; 0 waits for their nodes for ever. `max_wait_s`: a node
     that is in the protocol but silent that long is logged and the graph goes on with its last
     values. Times passed as `now` are wall seconds (time.monotonic())."""
@@ -106,6 +119,7 @@ class Lockstep:
         self.reported: dict[str, float] = {}
         self.acked: dict[str, float] = {}
         self.nodes_in_graph: set[str] = set()
+        self.controllers_seen: set[str] = set()
         self.recorder_present = False
         self.recorder_ready = False
         self.progress = -math.inf            # last /clock the recorder has written
@@ -116,6 +130,7 @@ class Lockstep:
         self.next_start_clock = now
         self.ticks = 0
         self.done = False
+        self.left: frozenset = frozenset()
 
     # ---- events ------------------------------------------------------------------------
     def reported_at(self, actuator: str, t: float) -> None:
@@ -135,6 +150,13 @@ class Lockstep:
         self.nodes_in_graph = set(nodes)
         self.recorder_present = recorder_present
         self.recorder_ready = recorder_ready
+        self.controllers_seen |= self.controllers & self.nodes_in_graph
+        self.left = frozenset(c for c in self.controllers_seen if c not in self.nodes_in_graph)
+
+    @property
+    def waited_controllers(self) -> frozenset:
+        """The controllers acknowledging ticks: all but those that have left the graph."""
+        return self.controllers - self.left
 
     # ---- what the tick waits for ------------------------------------------------------------
     @property
@@ -154,12 +176,12 @@ class Lockstep:
             parts = []
             missing = self._missing(self.reported, self.external, 0.0)
             if missing:
-                parts.append("actuator nodes " + ", ".join(f"{a}_node" for a in missing))
+                parts.append("actuator nodes " + ", ".join(node_of(a) for a in missing))
             if self.wait_for_recorder and not self.recorder_ready:
                 parts.append("the recorder (wait_for_recorder is true)")
             return " and ".join(parts)
         if self.phase == "acks":
-            late = self._missing(self.acked, self.controllers, self.t)
+            late = self._missing(self.acked, self.waited_controllers, self.t)
             if late:
                 return "tick acknowledgements from " + ", ".join(late)
             if self._recorder_behind():
@@ -167,7 +189,7 @@ class Lockstep:
                         f"{self.window_ticks} ticks behind")
             return ""
         missing = self._missing(self.reported, self.external, self.clock_t)
-        return ("positions from " + ", ".join(f"{a}_node" for a in missing)) if missing else ""
+        return ("positions from " + ", ".join(node_of(a) for a in missing)) if missing else ""
 
     # ---- actions ------------------------------------------------------------------------
     def advance(self, now: float, max_ticks: int = 1) -> list:
@@ -201,7 +223,7 @@ class Lockstep:
             self._pending_internal = frozenset()
         if self.actuator_wait_s > 0 and now - self.start_wall >= self.actuator_wait_s:
             absent = frozenset(a for a in self._missing(self.reported, self.external, 0.0)
-                               if f"{a}_node" not in self.nodes_in_graph)
+                               if node_of(a) not in self.nodes_in_graph)
             if absent:
                 self._use_internal(absent, out, f"no node answered within {self.actuator_wait_s:.0f} s")
         waiting = self.waiting_for()
@@ -217,8 +239,8 @@ class Lockstep:
             self.next_report = now + REPORT_EVERY_S
             hint = ""
             if "actuator nodes" in waiting:
-                nodes = [f"{a}_node" for a in self._missing(self.reported, self.external, 0.0)]
-                hint = ("; start them with " + ", ".join(f"`ros2 run glider_sim {n}`" for n in nodes)
+                missing = self._missing(self.reported, self.external, 0.0)
+                hint = ("; start them with " + ", ".join(run_hint(a) for a in missing)
                         + " (same --params-file), or run them inside this node with "
                         "`-p internal_actuators:=true`")
                 if self.actuator_wait_s > 0:
@@ -236,7 +258,7 @@ class Lockstep:
                                   f"emulators ({why})"))
 
     def _after_acks(self, now: float, out: list) -> None:
-        if self._missing(self.acked, self.controllers, self.t):
+        if self._missing(self.acked, self.waited_controllers, self.t):
             return
         if self.t >= self.duration_s - 1e-9:
             self.done = True
@@ -259,7 +281,7 @@ class Lockstep:
             return
         waited = now - self.wait_since
         if self.phase == "acks" and self._recorder_behind() \
-                and not self._missing(self.acked, self.controllers, self.t):
+                and not self._missing(self.acked, self.waited_controllers, self.t):
             if now >= self.next_report and waited > self.max_wait_s:
                 self.next_report = now + REPORT_EVERY_S
                 out.append(Log("info", f"waiting {waited:.0f} s for {self.waiting_for()}"))
@@ -267,7 +289,7 @@ class Lockstep:
         if waited <= self.max_wait_s:
             return
         if self.phase == "acks":
-            seen, who, t = self.acked, self.controllers, self.t
+            seen, who, t = self.acked, self.waited_controllers, self.t
         else:
             seen, who, t = self.reported, self.external, self.clock_t
         late = self._missing(seen, who, t)
@@ -285,28 +307,31 @@ class Lockstep:
 PER_TICK_STAMPED = (names.CLOCK, names.ODOM, names.IMU, names.PRESSURE, names.ALTIMETER,
                     names.STATUS, names.TICK_ACK, names.ACTUATORS)
 PER_TICK_UNSTAMPED = (names.DEPTH,)            # std_msgs/Float64: checked by its log time
-STARTUP_REPEATS = (names.CLOCK, names.ACTUATORS)   # t = 0 repeats until every actuator answered
 
 
-def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0) -> dict[str, dict]:
-    """Is a recorded graph bag complete? Per topic with a fault: how many ticks from 0 to the last
-    acknowledged tick it lacks or holds too often (more than `actuators` joint states on
-    /glider/actuators), and the first such tick [s]. {} for a complete bag. Reads the raw CDR
-    stamps: no rclpy, quick on long bags."""
-    seen = {topic: Counter() for topic in PER_TICK_STAMPED + PER_TICK_UNSTAMPED}
+def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
+                  namespace: str = names.NAMESPACE) -> dict[str, dict]:
+    """Is a recorded graph bag complete for the vehicle in `namespace`? Per topic with a fault: how
+    many ticks from 0 to its last acknowledged tick it lacks or holds too often (more than
+    `actuators` joint states on its actuators topic), and the first such tick [s]. {} for a complete
+    bag. Reads the raw CDR stamps: no rclpy, quick on long bags."""
+    stamped = [names.in_namespace(t, namespace) for t in PER_TICK_STAMPED]
+    unstamped = [names.in_namespace(t, namespace) for t in PER_TICK_UNSTAMPED]
+    ack, joints = names.in_namespace(names.TICK_ACK, namespace), names.in_namespace(names.ACTUATORS, namespace)
+    seen = {topic: Counter() for topic in stamped + unstamped}
     for topic, _type, log_ns, data in read_bag(bag):
         if topic in seen:
-            seen[topic][log_ns if topic in PER_TICK_UNSTAMPED else stamp_ns(data)] += 1
-    if not seen[names.TICK_ACK]:
-        return {names.TICK_ACK: {"missing": "all", "duplicated": 0, "first_s": 0.0}}
+            seen[topic][log_ns if topic in unstamped else stamp_ns(data)] += 1
+    if not seen[ack]:
+        return {ack: {"missing": "all", "duplicated": 0, "first_s": 0.0}}
     dt_ns = int(round(dt_s * 1e9))
-    ticks = range(0, max(seen[names.TICK_ACK]) + 1, dt_ns)
+    ticks = range(0, max(seen[ack]) + 1, dt_ns)
+    repeats = {names.CLOCK, joints}                   # t = 0 repeats until every actuator answered
     gaps = {}
     for topic, counts in seen.items():
-        per_tick = actuators if topic == names.ACTUATORS else 1
+        per_tick = actuators if topic == joints else 1
         missing = [t for t in ticks if counts.get(t, 0) < per_tick]
-        duplicated = [t for t in ticks if counts.get(t, 0) > per_tick
-                      and not (t == 0 and topic in STARTUP_REPEATS)]
+        duplicated = [t for t in ticks if counts.get(t, 0) > per_tick and not (t == 0 and topic in repeats)]
         if missing or duplicated:
             gaps[topic] = {"missing": len(missing), "duplicated": len(duplicated),
                            "first_s": min(missing + duplicated) / 1e9}

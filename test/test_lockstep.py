@@ -149,3 +149,19 @@ def test_bad_settings_are_refused(kw):
     kw = {"dt": 1.0, **kw}
     with pytest.raises(ValueError):
         ls.Lockstep(kw.pop("dt"), ACTUATORS, **kw)
+
+
+def test_a_controller_that_left_the_graph_is_no_longer_waited_for():
+    """In a fleet one glider's mission ends first: its mission node exits, the others go on."""
+    ctl = ("/glider1/mission_node", "/glider2/mission_node")
+    p = ls.Lockstep(1.0, ["/glider1/pump", "/glider2/pump"], ctl)
+    out = p.advance(0.0)
+    assert "ros2 run glider_sim pump_node --ros-args -r __ns:=/glider1" in out[-1].text
+    p.graph(set(ctl) | {"/glider1/pump_node", "/glider2/pump_node"}, False, False)
+    for a in ("/glider1/pump", "/glider2/pump"):
+        p.reported_at(a, 0.0)
+    assert p.advance(0.0) == [ls.Tick(0.0)]
+    p.acked_at("/glider2/mission_node", 0.0)
+    assert p.advance(0.0) == [] and "glider1/mission_node" in p.waiting_for()
+    p.graph({"/glider2/mission_node", "/glider1/pump_node", "/glider2/pump_node"}, False, False)
+    assert p.advance(0.1) == [ls.Clock(1.0)]

@@ -1,10 +1,14 @@
-"""dynamics_node: owns simulation time, integrates the engine, publishes the vehicle's sensors.
+"""dynamics_node: owns simulation time, integrates the engine, publishes the vehicles' sensors.
 
 It translates between the graph and the ROS-free lockstep protocol (glider_sim.lockstep): the
 protocol decides when to publish /clock and the tick's sensors and when to integrate; this node
 publishes, subscribes and queries the graph. Alone (`ros2 run glider_sim dynamics_node`) it says
 which nodes it waits for, and after `actuator_wait_s` runs the actuators whose nodes are absent
 on the engine's own emulators (at once with `internal_actuators:=true`).
+
+One vehicle (the `scenario` parameter) has its topics under /glider. A fleet (`fleet: [glider1,
+glider2]` with `fleet_scenarios`) shares this node's one /clock: each vehicle has its topics, its
+actuator nodes and its controller under its own namespace (/glider1/...).
 `real_time_factor` > 0 paces ticks against the wall clock; 0 runs as fast as the graph answers.
 """
 from __future__ import annotations
@@ -24,72 +28,46 @@ from std_msgs.msg import Float64, Header
 from glider_msgs_py import convert, names
 from glider_sim import lockstep
 from glider_sim.nodes.common import (RECORD_DEPTH, RECORDER_WINDOW_TICKS, SIM_TIME, ActuatorReporter,
-                                     declare, run_nodes, scenario_parameter)
+                                     declare, params_file_list, run_nodes, scenario_parameter)
 from glider_sim.scenario import antenna_out
 
-RECORDED_TOPICS = (names.ODOM, names.PRESSURE, names.DEPTH, names.IMU, names.ALTIMETER, names.GPS_FIX,
-                   names.STATUS, names.CLOCK, names.ACTUATORS, names.POWER)
+SENSOR_TOPICS = ((names.ODOM, Odometry), (names.PRESSURE, FluidPressure), (names.DEPTH, Float64),
+                 (names.IMU, Imu), (names.ALTIMETER, Range), (names.GPS_FIX, NavSatFix),
+                 (names.STATUS, DiagnosticArray))
+RECORDED_TOPICS = tuple(t for t, _ in SENSOR_TOPICS) + (names.ACTUATORS, names.POWER)
+RECORD_ONLY_CANDIDATES = (names.ODOM, names.IMU, names.ALTIMETER, names.GPS_FIX)
 GRAPH_CHECK_S = 2.0           # wall time between graph queries once running
 BATCH_S = 0.003               # wall time of ticks run in one callback when nothing is waited for
 
 
-class DynamicsNode(Node):
-    def __init__(self):
-        super().__init__("dynamics_node", parameter_overrides=SIM_TIME)
-        self.scenario = scenario_parameter(self)
-        dt = self._number("dt", self.scenario.dt_s, positive=True)
-        duration = self._number("duration_s", 0.0)
+class SimulatedVehicle:
+    """One vehicle of the graph: its engine, the topics of its namespace, its actuators' positions."""
+
+    def __init__(self, node: Node, namespace: str, scenario, key_prefix: str):
         from glider_sim.simulator import Simulator
-        sc = self.scenario
-        self.sim = Simulator(sc.vehicle, sc.environment, seed=sc.seed)
-        init = dict(sc.initial)
-        start_positions = init.pop("actuators", {})
-        self.sim.reset(actuators=start_positions, **init)
+        self.node, self.ns, self.prefix = node, namespace, key_prefix
+        self.sim = Simulator(scenario.vehicle, scenario.environment, seed=scenario.seed)
+        init = dict(scenario.initial)
+        self.sim.reset(actuators=init.pop("actuators", {}), **init)
         self.actual = {name: act.actual for name, act in self.sim.actuators.items()}
         self.sim.set_external_actuators(self.actual)
-        self.wait_for_recorder = declare(self, "wait_for_recorder", False)
-        self.protocol = lockstep.Lockstep(
-            dt, self.sim.actuators, set(declare(self, "lockstep_controllers", [""])) - {""},
-            max_wait_s=self._number("max_wait_s", 5.0, positive=True),
-            real_time_factor=self._number("real_time_factor", 0.0),
-            duration_s=duration if duration > 0 else math.inf,
-            window_ticks=self._window(),
-            internal_actuators=declare(self, "internal_actuators", False),
-            actuator_wait_s=self._number("actuator_wait_s", 10.0),
-            wait_for_recorder=self.wait_for_recorder, now=time.monotonic())
-        self.pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
-        self.pub = {topic: self.create_publisher(cls, topic, self.pub_qos) for topic, cls in (
-            (names.CLOCK, Clock), (names.ODOM, Odometry), (names.PRESSURE, FluidPressure),
-            (names.DEPTH, Float64), (names.IMU, Imu), (names.ALTIMETER, Range),
-            (names.GPS_FIX, NavSatFix), (names.STATUS, DiagnosticArray))}
-        qos = names.reliable_qos()
-        self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
-        self.create_subscription(Float64, names.DROP_WEIGHT, self._on_drop_weight, qos)
-        self.create_subscription(Header, names.TICK_ACK, self._on_ack, qos)
-        self.create_subscription(Header, names.RECORDER_PROGRESS, self._on_progress, names.latched_qos())
-        self.reporters: dict[str, ActuatorReporter] = {}       # actuators run in this node
+        self.pub = {self.topic(t): node.create_publisher(cls, self.topic(t), node.pub_qos)
+                    for t, cls in SENSOR_TOPICS}
+        self.reporters: dict[str, ActuatorReporter] = {}     # actuators run in the node
         self.record_only: set[str] = set()
-        self.later: list = []                       # this tick's record-only messages, sent after /clock
-        self.done = False
-        self.next_graph_check = 0.0
-        steady = Clock_(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.005, self._poll, clock=steady)                      # wall time
+        self.later: list = []                         # record-only messages, sent after /clock
+        qos = names.reliable_qos()
+        node.create_subscription(JointState, self.topic(names.ACTUATORS), self._on_joints, qos)
+        node.create_subscription(Float64, self.topic(names.DROP_WEIGHT), self._on_drop_weight, qos)
+        node.create_subscription(Header, self.topic(names.TICK_ACK), node.on_ack, qos)
 
-    def _number(self, name: str, default: float, positive: bool = False) -> float:
-        value = declare(self, name, float(default))
-        if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
-            raise ValueError(f"parameter '{name}' must be a {'positive' if positive else 'non-negative'} "
-                             f"number, got {value!r}")
-        return value
+    def topic(self, name: str) -> str:
+        return names.in_namespace(name, self.ns)
 
-    def _window(self) -> int:
-        value = declare(self, "recorder_window_ticks", RECORDER_WINDOW_TICKS)
-        if not 1 <= value <= RECORD_DEPTH // 4:
-            raise ValueError(f"parameter 'recorder_window_ticks' must be in [1, {RECORD_DEPTH // 4}] "
-                             f"(inside the {RECORD_DEPTH}-message history), got {value}")
-        return value
+    def key(self, actuator: str) -> str:
+        """The protocol's name of an actuator: 'pump', or 'glider1/pump' in a fleet."""
+        return self.prefix + actuator
 
-    # ---- events -> protocol ------------------------------------------------------------------
     def _on_joints(self, msg: JointState) -> None:
         t = convert.from_stamp(msg.header.stamp)
         for joint, (position, _, _) in convert.joints_from_joint_state(msg).items():
@@ -101,95 +79,60 @@ class DynamicsNode(Node):
             elif name in self.sim.actuators:
                 if name != "wingtip":
                     self.actual[name] = position
-                self.protocol.reported_at(name, t)
-        self._advance()
-
-    def _on_ack(self, msg: Header) -> None:
-        self.protocol.acked_at(msg.frame_id, convert.from_stamp(msg.stamp))
-        self._advance()
-
-    def _on_progress(self, msg: Header) -> None:
-        self.protocol.recorder_progress(convert.from_stamp(msg.stamp))
-        self._advance()
+                self.node.protocol.reported_at(self.key(name), t)
+        self.node.advance()
 
     def _on_drop_weight(self, msg: Float64) -> None:
         try:
             self.sim.drop_weight(float(msg.data))
-            self.get_logger().warning(f"t = {self.sim.t:.0f} s: drop weight of {msg.data} kg released")
+            self.node.get_logger().warning(f"{self.ns}: t = {self.sim.t:.0f} s: drop weight of {msg.data} kg released")
         except ValueError as exc:
-            self.get_logger().warning(f"ignoring drop weight command: {exc}")
+            self.node.get_logger().warning(f"{self.ns}: ignoring drop weight command: {exc}")
 
     def _on_command(self, name: str, msg: Float64) -> None:
-        """A command for an actuator this node runs itself (as actuator_node would take it)."""
+        """A command for an actuator the node runs itself (as actuator_node would take it)."""
         try:
             accepted = self.sim.command(name, msg.data)
         except (ValueError, TypeError) as exc:
-            self.get_logger().warning(f"{name}: rejected command {msg.data!r}: {exc}")
+            self.node.get_logger().warning(f"{self.ns}/{name}: rejected command {msg.data!r}: {exc}")
             return
         if self.sim.actuators[name].last_command_clamped:
-            self.get_logger().warning(f"{name}: command {msg.data} out of range: clamped to {accepted}")
+            self.node.get_logger().warning(f"{self.ns}/{name}: command {msg.data} out of range: clamped to {accepted}")
 
-    def _poll(self) -> None:
-        now = time.monotonic()
-        if self.protocol.phase == "start" or now >= self.next_graph_check:
-            self._check_graph()
-            self.next_graph_check = now + GRAPH_CHECK_S
-        self._advance()
+    def run_internally(self, actuators) -> None:
+        """Take over actuators whose nodes are absent: their commands, reports and power."""
+        node = self.node
+        if not self.reporters:
+            self.joint_pub = node.create_publisher(JointState, self.topic(names.ACTUATORS), node.pub_qos)
+            self.power_pub = node.create_publisher(DiagnosticArray, self.topic(names.POWER), node.pub_qos)
+        for name in sorted(actuators):
+            act = self.sim.actuators[name]
+            self.reporters[name] = ActuatorReporter(name, act, self.joint_pub, self.power_pub)
+            node.create_subscription(Float64, self.topic(names.ACTUATOR_TOPICS[name][0]),
+                                     lambda msg, n=name: self._on_command(n, msg), names.reliable_qos())
+            self.actual[name] = act.actual
 
-    # ---- protocol -> actions -----------------------------------------------------------------
-    def _advance(self) -> None:
-        """Perform what the protocol asks, tick by tick, for at most BATCH_S of wall time (then the
-        executor serves the other callbacks, a signal included, and the poll timer resumes)."""
-        deadline = time.monotonic() + BATCH_S
-        while True:
-            actions = self.protocol.advance(time.monotonic())
-            self._perform(actions)
-            if not any(isinstance(a, lockstep.Integrate) for a in actions) or time.monotonic() > deadline:
-                return
-
-    def _perform(self, actions: list) -> None:
-        for action in actions:
-            if isinstance(action, lockstep.Clock):
-                self._publish_clock(action.t)
-            elif isinstance(action, lockstep.Integrate):
-                self.sim.set_external_actuators(self.actual)
-                self.sim.step(action.t - self.sim.t)
-            elif isinstance(action, lockstep.Tick):
-                self._publish_tick()
-            elif isinstance(action, lockstep.UseInternal):
-                self._run_internally(action.actuators)
-            elif isinstance(action, lockstep.Log):
-                self._log(action)
-            elif isinstance(action, lockstep.Done):
-                self._publish_later()
-                self.done = True
-
-    def _log(self, entry: lockstep.Log) -> None:
-        if entry.level == "warning":        # one call site per severity (rclpy's logger asks it)
-            self.get_logger().warning(entry.text)
-        else:
-            self.get_logger().info(entry.text)
-
-    def _publish_clock(self, t: float) -> None:
-        self.pub[names.CLOCK].publish(convert.clock(t))
-        if self.reporters and t > self.sim.t:           # the actuators run here step to the new time
-            depth = max(self.sim.x[2], 0.0)
-            pressure = self.sim.env.pressure_pa(depth)
-            for name, reporter in self.reporters.items():
-                act = self.sim.actuators[name]
-                act.step(t - self.sim.t, depth, pressure)
+    def step_internal(self, t: float) -> None:
+        """At /clock = t: the actuators run here step to t and report, as their nodes would."""
+        sim = self.sim
+        depth = max(sim.x[2], 0.0)
+        pressure = sim.env.pressure_pa(depth) if t > sim.t else 0.0
+        for name, reporter in self.reporters.items():
+            act = sim.actuators[name]
+            if t > sim.t:
+                act.step(t - sim.t, depth, pressure)
                 self.actual[name] = act.actual
-                reporter.publish(t, pressure)
-        elif self.reporters:                             # t = 0: report where they start
-            for reporter in self.reporters.values():
-                reporter.publish(t, 0.0)
-        self._publish_later()
+            reporter.publish(t, pressure)
 
-    def _publish_tick(self) -> None:
+    def integrate(self, t: float) -> None:
+        self.sim.set_external_actuators(self.actual)
+        self.sim.step(t - self.sim.t)
+
+    def publish_tick(self) -> None:
         """The tick's messages, /glider/status first so the controllers start at once. Topics no
-        node but the recorder reads (`self.record_only`, e.g. odometry) wait until the next /clock
-        is out, while the actuators work: recording then adds little to the lockstep's wait.
-        Pressure and depth always reach the pump before that /clock."""
+        node but the recorder reads (`record_only`, e.g. odometry) wait until the next /clock is
+        out, while the actuators work: recording then adds little to the lockstep's wait. Pressure
+        and depth always reach the pump before that /clock."""
         sim = self.sim
         t = sim.t
         reading = sim.sample_sensors()
@@ -209,65 +152,182 @@ class DynamicsNode(Node):
                      (names.PRESSURE, convert.fluid_pressure(reading, t)),
                      (names.ODOM, convert.odometry(state))]
         for topic, msg in messages:
+            topic = self.topic(topic)
             if topic in self.record_only:
                 self.later.append((topic, msg))
             else:
                 self.pub[topic].publish(msg)
 
-    def _publish_later(self) -> None:
+    def publish_later(self) -> None:
         for topic, msg in self.later:
             self.pub[topic].publish(msg)
         self.later.clear()
 
-    def _run_internally(self, actuators) -> None:
-        """Take over actuators whose nodes are absent: their commands, reports and power."""
-        if not self.reporters:
-            self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, self.pub_qos)
-            self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, self.pub_qos)
-        for name in sorted(actuators):
-            act = self.sim.actuators[name]
-            self.reporters[name] = ActuatorReporter(name, act, self.joint_pub, self.power_pub)
-            self.create_subscription(Float64, names.ACTUATOR_TOPICS[name][0],
-                                     lambda msg, n=name: self._on_command(n, msg), names.reliable_qos())
-            self.actual[name] = act.actual
-
-    # ---- graph queries ---------------------------------------------------------------------
-    def _check_graph(self) -> None:
-        nodes = set(self.get_node_names())
-        present = names.RECORDER_READER in nodes
-        ready = present and self._recorder_subscribed() if self.protocol.phase == "start" else present
-        if present and not self.protocol.recorder_present and self.protocol.phase != "start":
-            self.get_logger().info("a recorder joined: /clock now waits for what it has written")
-        elif self.protocol.recorder_present and not present:
-            self.get_logger().warning("the recorder left the graph: no longer waiting for it")
-        self.protocol.graph(nodes, present, ready)
-        self._find_record_only()
-
-    def _find_record_only(self) -> None:
+    def find_record_only(self) -> None:
         """The topics whose only subscriber is the recorder (nodes may join: refreshed every 2 s)."""
         self.record_only = set()
-        for topic in (names.ODOM, names.IMU, names.ALTIMETER, names.GPS_FIX):
-            infos = self.get_subscriptions_info_by_topic(topic)
+        for topic in map(self.topic, RECORD_ONLY_CANDIDATES):
+            infos = self.node.get_subscriptions_info_by_topic(topic)
             if infos and all(i.node_name == names.RECORDER_READER for i in infos):
                 self.record_only.add(topic)
 
-    def _recorder_subscribed(self) -> bool:
-        """The recorder subscribes to this node's topics (and this node's publishers have matched
+    def recorder_subscribed(self, with_controllers: bool) -> bool:
+        """The recorder subscribes to this vehicle's topics (and the node's publishers have matched
         it: a volatile writer sends nothing to a reader it has not matched yet), to the actuator
-        commands and to the controllers' acks and mission state."""
+        commands and to the controller's acks and mission state."""
         topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.sim.actuators)
-        if self.protocol.controllers:               # what every lockstep controller publishes
+        if with_controllers:
             topics += (names.TICK_ACK, names.MISSION_STATE)
-        for topic in topics:
-            infos = self.get_subscriptions_info_by_topic(topic)
+        for topic in map(self.topic, topics):
+            infos = self.node.get_subscriptions_info_by_topic(topic)
             if not any(info.node_name == names.RECORDER_READER for info in infos):
                 return False
             if topic in self.pub and self.pub[topic].get_subscription_count() < len(infos):
                 return False
         return True
 
+
+class DynamicsNode(Node):
+    def __init__(self):
+        super().__init__("dynamics_node", parameter_overrides=SIM_TIME)
+        self.pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
+        self.vehicles = [SimulatedVehicle(self, ns, scenario, prefix) for ns, scenario, prefix in self._fleet()]
+        first = self.vehicles[0].sim
+        dt = self._number("dt", self.dt_default, positive=True)
+        duration = self._number("duration_s", 0.0)
+        controllers = set(declare(self, "lockstep_controllers", [""])) - {""}
+        self.protocol = lockstep.Lockstep(
+            dt, [v.key(a) for v in self.vehicles for a in v.sim.actuators],
+            [v.key(c) for v in self.vehicles for c in controllers],
+            max_wait_s=self._number("max_wait_s", 5.0, positive=True),
+            real_time_factor=self._number("real_time_factor", 0.0),
+            duration_s=duration if duration > 0 else math.inf,
+            window_ticks=self._window(),
+            internal_actuators=declare(self, "internal_actuators", False),
+            actuator_wait_s=self._number("actuator_wait_s", 10.0),
+            wait_for_recorder=declare(self, "wait_for_recorder", False), now=time.monotonic())
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK, self.pub_qos)
+        self.create_subscription(Header, names.RECORDER_PROGRESS, self._on_progress, names.latched_qos())
+        self.sim = first                            # the single vehicle's engine (tests, tools)
+        self.done = False
+        self.next_graph_check = 0.0
+        steady = Clock_(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.005, self._poll, clock=steady)                      # wall time
+
+    def _fleet(self) -> list:
+        """(namespace, scenario, protocol key prefix) per vehicle: the `scenario` parameter's one
+        vehicle under /glider, or the `fleet` with its `fleet_scenarios`."""
+        from glider_sim.resources import find_scenario
+        from glider_sim.scenario import load_scenario
+        fleet = [f for f in declare(self, "fleet", [""]) if f]
+        if not fleet:
+            scenario = scenario_parameter(self)
+            self.dt_default = scenario.dt_s
+            return [(names.vehicle_namespace(self.get_namespace()), scenario, "")]
+        files = [f for f in declare(self, "fleet_scenarios", [""]) if f]
+        if len(files) != len(fleet):
+            raise ValueError(f"parameter 'fleet_scenarios' must name one scenario per vehicle of 'fleet' "
+                             f"{fleet}, got {files}")
+        from glider_sim.nodes.common import ROS_ARGV
+        params = params_file_list(ROS_ARGV or sys.argv)
+        scenarios = [load_scenario(find_scenario(f, params, field="fleet_scenarios")) for f in files]
+        self.dt_default = scenarios[0].dt_s
+        return [(names.vehicle_namespace(ns), sc, ns.strip("/") + "/") for ns, sc in zip(fleet, scenarios)]
+
+    def _number(self, name: str, default: float, positive: bool = False) -> float:
+        value = declare(self, name, float(default))
+        if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+            raise ValueError(f"parameter '{name}' must be a {'positive' if positive else 'non-negative'} "
+                             f"number, got {value!r}")
+        return value
+
+    def _window(self) -> int:
+        value = declare(self, "recorder_window_ticks", RECORDER_WINDOW_TICKS)
+        if not 1 <= value <= RECORD_DEPTH // 4:
+            raise ValueError(f"parameter 'recorder_window_ticks' must be in [1, {RECORD_DEPTH // 4}] "
+                             f"(inside the {RECORD_DEPTH}-message history), got {value}")
+        return value
+
+    # ---- events -> protocol ------------------------------------------------------------------
+    def on_ack(self, msg: Header) -> None:
+        self.protocol.acked_at(msg.frame_id, convert.from_stamp(msg.stamp))
+        self.advance()
+
+    def _on_progress(self, msg: Header) -> None:
+        self.protocol.recorder_progress(convert.from_stamp(msg.stamp))
+        self.advance()
+
+    def _poll(self) -> None:
+        now = time.monotonic()
+        if self.protocol.phase == "start" or now >= self.next_graph_check:
+            self._check_graph()
+            self.next_graph_check = now + GRAPH_CHECK_S
+        self.advance()
+
+    # ---- protocol -> actions -----------------------------------------------------------------
+    def advance(self) -> None:
+        """Perform what the protocol asks, tick by tick, for at most BATCH_S of wall time (then the
+        executor serves the other callbacks, a signal included, and the poll timer resumes)."""
+        deadline = time.monotonic() + BATCH_S
+        while True:
+            actions = self.protocol.advance(time.monotonic())
+            self._perform(actions)
+            if not any(isinstance(a, lockstep.Integrate) for a in actions) or time.monotonic() > deadline:
+                return
+
+    def _perform(self, actions: list) -> None:
+        for action in actions:
+            if isinstance(action, lockstep.Clock):
+                self.clock_pub.publish(convert.clock(action.t))
+                for v in self.vehicles:
+                    v.step_internal(action.t)
+                    v.publish_later()
+            elif isinstance(action, lockstep.Integrate):
+                for v in self.vehicles:
+                    v.integrate(action.t)
+            elif isinstance(action, lockstep.Tick):
+                for v in self.vehicles:
+                    v.publish_tick()
+            elif isinstance(action, lockstep.UseInternal):
+                for v in self.vehicles:
+                    mine = [a for a in v.sim.actuators if v.key(a) in action.actuators]
+                    if mine:
+                        v.run_internally(mine)
+            elif isinstance(action, lockstep.Log):
+                self._log(action)
+            elif isinstance(action, lockstep.Done):
+                self.finish()
+                self.done = True
+
+    def _log(self, entry: lockstep.Log) -> None:
+        if entry.level == "warning":        # one call site per severity (rclpy's logger asks it)
+            self.get_logger().warning(entry.text)
+        else:
+            self.get_logger().info(entry.text)
+
+    # ---- graph queries ---------------------------------------------------------------------
+    def _check_graph(self) -> None:
+        nodes = {f"{ns.rstrip('/')}/{n}".lstrip("/") for n, ns in self.get_node_names_and_namespaces()}
+        present = names.RECORDER_READER in nodes
+        if self.protocol.phase == "start":
+            controllers = bool(self.protocol.controllers)
+            ready = present and all(v.recorder_subscribed(controllers) for v in self.vehicles)
+        else:
+            ready = present
+        if present and not self.protocol.recorder_present and self.protocol.phase != "start":
+            self.get_logger().info("a recorder joined: /clock now waits for what it has written")
+        elif self.protocol.recorder_present and not present:
+            self.get_logger().warning("the recorder left the graph: no longer waiting for it")
+        left = self.protocol.left
+        self.protocol.graph(nodes, present, ready)
+        for name in sorted(self.protocol.left - left):
+            self.get_logger().info(f"{name} left the graph: its ticks are no longer waited for")
+        for v in self.vehicles:
+            v.find_record_only()
+
     def finish(self) -> None:
-        self._publish_later()
+        for v in self.vehicles:
+            v.publish_later()
 
 
 def main(argv=None) -> int:
