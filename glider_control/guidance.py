@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from glider_sim.frames import wrap_2pi
+
 
 class FlightModel:
     """Steady-flight angle of attack from the pitch, as gliderflight does for dead reckoning
@@ -77,9 +79,5 @@ def course_to(north_m: float, east_m: float, target_n: float, target_e: float,
     if speed_h_mps <= 0.0:
         return bearing
     ratio = max(-1.0, min(1.0, -cross / speed_h_mps))
-    return (bearing + math.asin(ratio)) % (2.0 * math.pi)
+    return wrap_2pi(bearing + math.asin(ratio))
 
-
-def wrap_pi(angle: float) -> float:
-    """Angle in (−π, π]."""
-    return math.atan2(math.sin(angle), math.cos(angle))

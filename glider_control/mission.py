@@ -11,10 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from glider_sim.environment import local_from_latlon
+from glider_sim.frames import local_from_latlon, wrap_pi
 
 from .config import MissionConfig
-from .guidance import DeadReckoner, FlightModel, course_to, wrap_pi
+from .guidance import DeadReckoner, FlightModel, course_to
 from .pid import Pid
 
 IDLE, PRE_DIVE, DIVE, BRAKE, SLEEP, ASCEND, SURFACE, COMPLETE, EMERGENCY = (

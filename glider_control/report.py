@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from glider_sim.environment import local_from_latlon
+from glider_sim.frames import local_from_latlon
 
 from .config import MissionConfig
 

@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix, NavSatStatus, Range
 from std_msgs.msg import Float64, Header, String
 
+from glider_sim import frames
 from glider_sim.state import VehicleState
 
 from .names import FRAME_ALTIMETER, FRAME_BASE, FRAME_GPS, FRAME_MAP, FRAME_PRESSURE
@@ -25,7 +26,6 @@ from .names import FRAME_ALTIMETER, FRAME_BASE, FRAME_GPS, FRAME_MAP, FRAME_PRES
 ATMOSPHERE_PA = 101325.0          # standard atmosphere added to sea pressure for absolute pressure
 ALTIMETER_MIN_RANGE_M = 0.3
 ALTIMETER_FOV_RAD = 0.26
-TWO_PI = 2.0 * math.pi
 
 
 # --- time -------------------------------------------------------------------------------------
@@ -66,25 +66,13 @@ def frd_to_flu(x: float, y: float, z: float) -> tuple[float, float, float]:
 
 
 def quaternion_from_ned_euler(roll: float, pitch: float, heading: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles: ZYX(yaw=π/2−ψ, pitch=−θ, roll=φ)."""
-    hr, hp, hy = 0.5 * roll, -0.5 * pitch, 0.5 * (0.5 * math.pi - heading)
-    cr, sr, cp, sp, cy, sy = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp), math.cos(hy), math.sin(hy)
-    return (sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)
+    """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles (glider_sim.frames)."""
+    return frames.quaternion_from_euler(roll, pitch, heading)
 
 
 def ned_euler_from_quaternion(q) -> tuple[float, float, float]:
     """Inverse of quaternion_from_ned_euler; q is (x, y, z, w) or a geometry_msgs/Quaternion; heading in [0, 2π)."""
-    x, y, z, w = (q.x, q.y, q.z, q.w) if hasattr(q, "w") else q
-    s = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / s, y / s, z / s, w / s
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch_flu = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    heading = (0.5 * math.pi - yaw) % TWO_PI
-    return roll, -pitch_flu, heading if heading < TWO_PI else 0.0
+    return frames.euler_from_quaternion(*((q.x, q.y, q.z, q.w) if hasattr(q, "w") else q))
 
 
 def _quat_msg(roll: float, pitch: float, heading: float) -> Quaternion:

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .frames import rotation
+
 # ---- parameter vector layout -------------------------------------------------------
 G = 0
 MASS = 1                      # total rigid mass [kg]
@@ -80,25 +82,6 @@ def seabed_at(sb_n, sb_e, sb_d, north, east):
     j1 = min(j + 1, ne - 1)
     return ((1 - fi) * (1 - fj) * sb_d[i, j] + (1 - fi) * fj * sb_d[i, j1]
             + fi * (1 - fj) * sb_d[i1, j] + fi * fj * sb_d[i1, j1])
-
-
-@njit(cache=True)
-def rotation(phi, theta, psi):
-    """R_EB body-to-NED rotation, ZYX Euler angles (Zhou 2012 eq. 2.5)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    R = np.empty((3, 3))
-    R[0, 0] = cp * ct
-    R[0, 1] = -sp * cf + cp * st * sf
-    R[0, 2] = sp * sf + cp * cf * st
-    R[1, 0] = sp * ct
-    R[1, 1] = cp * cf + sp * st * sf
-    R[1, 2] = -cp * sf + sp * st * cf
-    R[2, 0] = -st
-    R[2, 1] = ct * sf
-    R[2, 2] = ct * cf
-    return R
 
 
 @njit(cache=True)

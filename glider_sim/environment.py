@@ -12,9 +12,9 @@ import gsw
 import numpy as np
 
 from .config import Section
+from .frames import latlon_from_local, local_from_latlon
 
 G = 9.81                 # m/s^2, gravity for the hydrostatic pressure
-R_EARTH = 6371000.0      # m, mean Earth radius for the tangent-plane map
 GSW_GRID_STEP_M = 1.0    # m, spacing at which the TEOS-10 density is tabulated
 GSW_GRID_MAX_M = 11000.0  # m, deepest tabulated TEOS-10 density (held below)
 KERNEL_GRID_STEP_M = 5.0  # m, largest spacing of the profile_tables grid
@@ -141,7 +141,6 @@ class Environment:
         self._seabed = seabed   # None, a float, or (north axis, east axis, depth[n][e])
         self.latitude_deg = latitude_deg
         self.origin_lat_deg, self.origin_lon_deg = origin_lat_deg, origin_lon_deg
-        self._cos_lat0 = math.cos(math.radians(origin_lat_deg))
 
     @classmethod
     def from_config(cls, section: Section) -> "Environment":
@@ -226,17 +225,8 @@ class Environment:
         return local_from_latlon(lat_deg, lon_deg, self.origin_lat_deg, self.origin_lon_deg)
 
     def to_latlon(self, north_m: float, east_m: float) -> tuple[float, float]:
-        """(lat, lon) deg of a local point: inverse equirectangular projection, R = 6371 km."""
-        lat = self.origin_lat_deg + math.degrees(north_m / R_EARTH)
-        lon = self.origin_lon_deg + math.degrees(east_m / (R_EARTH * self._cos_lat0))
-        return lat, (lon + 180.0) % 360.0 - 180.0
-
-
-def local_from_latlon(lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
-    """(north, east) m of (lat, lon) about (lat0, lon0): equirectangular projection, R = 6371 km."""
-    dlon = (lon_deg - lon0_deg + 180.0) % 360.0 - 180.0
-    return (R_EARTH * math.radians(lat_deg - lat0_deg),
-            R_EARTH * math.radians(dlon) * math.cos(math.radians(lat0_deg)))
+        """(lat, lon) deg of a local point (inverse of to_local)."""
+        return latlon_from_local(north_m, east_m, self.origin_lat_deg, self.origin_lon_deg)
 
 
 def _gsw_density(temp: Linear, sal: Linear, lat: float, lon: float) -> Linear:

@@ -12,9 +12,8 @@ import numpy as np
 
 from .config import Section
 from .environment import Environment
+from .frames import wrap_2pi
 from .state import VehicleState
-
-TWO_PI = 2.0 * math.pi
 
 
 class Channel:
@@ -84,7 +83,7 @@ class Compass:
         self.channel, self.heading_bias_rad = Channel.from_config(sec, rng), 0.0   # rad
 
     def read(self, state: VehicleState) -> float:
-        return _wrap(self.channel(state.heading_rad + self.heading_bias_rad))
+        return wrap_2pi(self.channel(state.heading_rad + self.heading_bias_rad))
 
 
 class Altimeter:
@@ -174,8 +173,3 @@ class SensorSuite:
             "gps": self.gps.read(state, dt),
         }
 
-
-def _wrap(angle: float) -> float:
-    """Angle in [0, 2π)."""
-    a = angle % TWO_PI
-    return a if a < TWO_PI else 0.0

@@ -10,6 +10,7 @@ from .actuators import actuators_from_config
 from .config import Section
 from .effects import EffectTargets, apply_effects, parse_effects
 from .environment import Environment
+from .frames import rotation, wrap_2pi
 from .sensors import SensorSuite
 from .state import VehicleState
 from .vehicle import Vehicle
@@ -123,7 +124,7 @@ class Simulator:
             u[4] = math.radians(actual["wingtip"])
 
     def _earth_velocity(self) -> np.ndarray:
-        R = dyn.rotation(self.x[3], self.x[4], self.x[5])
+        R = rotation(self.x[3], self.x[4], self.x[5])
         cn, ce = dyn.water_current(self.params, self.prof, self.dz, max(self.x[2], 0.0))
         return R @ self.x[6:9] + np.array([cn, ce, 0.0])
 
@@ -170,12 +171,12 @@ class Simulator:
 
     def state(self) -> VehicleState:
         x = self.x
-        R = dyn.rotation(x[3], x[4], x[5])
+        R = rotation(x[3], x[4], x[5])
         vel = self._earth_velocity()
         ant = self.vehicle.antenna_position
         return VehicleState(
             t=self.t, north_m=x[0], east_m=x[1], depth_m=x[2], roll_rad=x[3], pitch_rad=x[4],
-            heading_rad=x[5] % (2 * math.pi), u_mps=x[6], v_mps=x[7], w_mps=x[8], p_radps=x[9],
+            heading_rad=wrap_2pi(x[5]), u_mps=x[6], v_mps=x[7], w_mps=x[8], p_radps=x[9],
             q_radps=x[10], r_radps=x[11], vel_north_mps=vel[0], vel_east_mps=vel[1], vel_down_mps=vel[2],
             specific_force_body=self._specific_force_now(R, vel), on_seabed=self.on_seabed,
             antenna_depth_m=float(x[2] + R[2] @ ant),

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .frames import rotation
+
 
 @dataclass
 class VehicleState:
@@ -42,12 +44,5 @@ class VehicleState:
         return float(np.sqrt(self.u_mps ** 2 + self.v_mps ** 2 + self.w_mps ** 2))
 
     def rotation_body_to_ned(self) -> np.ndarray:
-        """R_EB (Zhou 2012 eq. 2.5): maps body FRD vectors to earth NED."""
-        cf, sf = np.cos(self.roll_rad), np.sin(self.roll_rad)
-        ct, st = np.cos(self.pitch_rad), np.sin(self.pitch_rad)
-        cp, sp = np.cos(self.heading_rad), np.sin(self.heading_rad)
-        return np.array([
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf],
-            [-st, ct * sf, ct * cf],
-        ])
+        """R_EB (Zhou 2012 Eq. 2.5): maps body FRD vectors to earth NED."""
+        return rotation(self.roll_rad, self.pitch_rad, self.heading_rad)

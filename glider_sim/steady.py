@@ -12,6 +12,7 @@ import numpy as np
 from scipy.optimize import root
 
 from . import dynamics as dyn
+from .frames import rotation
 from .vehicle import Vehicle
 
 
@@ -99,7 +100,7 @@ def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_
 def _describe(z, u_in, P, prof, dz, depth_m) -> SteadyResult:
     u, v, w, phi, theta, psidot = z
     x = _state(z, depth_m)
-    R = dyn.rotation(phi, theta, 0.0)
+    R = rotation(phi, theta, 0.0)
     vel_earth = R @ x[6:9]
     horizontal = math.hypot(vel_earth[0], vel_earth[1])
     speed = math.sqrt(u * u + v * v + w * w)

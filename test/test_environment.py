@@ -6,7 +6,8 @@ import pytest
 from scipy.integrate import quad
 
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import G, R_EARTH, Environment
+from glider_sim.environment import G, Environment
+from glider_sim.frames import R_EARTH
 
 
 def env(**cfg):

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ConfigError
+from ..frames import euler_from_quaternion, local_from_latlon, wrap_360
 from ..measured import COLUMNS, read_table
 
-R_EARTH = 6371000.0          # equirectangular local frame, same radius as glider_sim.environment
 CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
 MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
 
@@ -65,7 +65,7 @@ def _interp(t_grid: np.ndarray, t: np.ndarray, v: np.ndarray, angle: bool = Fals
     out[(span > MAX_GAP_S) & (gap > 0.5 * MAX_GAP_S)] = np.nan
     out[(t_grid < ts[0]) | (t_grid > ts[-1])] = np.nan
     if angle:
-        out = out % 360.0
+        out = wrap_360(out)
     return out
 
 
@@ -90,8 +90,7 @@ def align(streams: dict[str, tuple[np.ndarray, np.ndarray]], fixes: tuple[np.nda
     north = east = np.zeros(0)
     if len(ft):
         lat0, lon0 = lat[0], lon[0]
-        north = R_EARTH * np.radians(lat - lat0)
-        east = R_EARTH * np.radians((lon - lon0 + 180.0) % 360.0 - 180.0) * math.cos(math.radians(lat0))
+        north, east = local_from_latlon(lat, lon, lat0, lon0)
         meta = dict(meta, fix_origin_lat_deg=float(lat0), fix_origin_lon_deg=float(lon0))
     return Measured(grid, cols, ft, north, east, meta, source)
 
@@ -131,16 +130,6 @@ def _bag_messages(path: Path):
                 continue
 
 
-def _euler_ned(q) -> tuple[float, float, float]:
-    """Engine (roll, pitch, heading) deg from a map(ENU)->base_link(FLU) quaternion (REP-103; see
-    glider_msgs_py.convert: roll φ, pitch −θ, yaw 90° − ψ)."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return math.degrees(roll), -math.degrees(pitch), (90.0 - math.degrees(yaw)) % 360.0
-
-
 def load_bag(path: str | Path) -> Measured:
     """A bag following the topic contract: depth, IMU attitude, actuators (JointState), GPS fixes."""
     path = Path(path)
@@ -157,10 +146,9 @@ def load_bag(path: str | Path) -> Measured:
         if topic == "/glider/depth":
             add("depth_m", t, msg.data)
         elif topic == "/glider/imu":
-            r, p, h = _euler_ned(msg.orientation)
-            add("roll_deg", t, r)
-            add("pitch_deg", t, p)
-            add("heading_deg", t, h)
+            q = msg.orientation
+            for name, angle in zip(("roll_deg", "pitch_deg", "heading_deg"), euler_from_quaternion(q.x, q.y, q.z, q.w)):
+                add(name, t, math.degrees(angle))
         elif topic == "/glider/actuators":
             for name, pos in zip(msg.name, msg.position):
                 if name in joint_map:
@@ -208,7 +196,7 @@ def load_slocum(pattern: str, cache_dir: str | None = None) -> Measured:
             t, v = dbd.get(name)
             v = np.asarray(v, float) * scale
             if col == "heading_deg":
-                v = v % 360.0
+                v = wrap_360(v)
             streams[col] = (np.asarray(t, float), v)
     for name in ("m_de_oil_vol", "m_ballast_pumped"):
         if name in have:

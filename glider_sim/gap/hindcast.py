@@ -28,6 +28,7 @@ from numba import njit
 
 from .. import dynamics as dyn
 from ..effects import EffectTargets, apply_effects
+from ..frames import wrap_180, wrap_360
 from ..simulator import PROFILE_DZ_M
 from ..vehicle import Vehicle
 from .data import Measured
@@ -491,10 +492,6 @@ class Residuals:
         return bad / n if n else 0.0
 
 
-def _wrap180(a):
-    return (a + 180.0) % 360.0 - 180.0
-
-
 def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
               position: "PositionBasis | None" = None) -> Residuals:
     """Model-minus-measured residuals of a run (see the module docstring for the channels)."""
@@ -548,13 +545,13 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
         h_model = np.degrees(o_u[:, 5] - o_u[0, 5])
         hm = meas["heading"][rows_u]
         if np.isfinite(hm[0]):
-            dh = _wrap180(hm - hm[0])
+            dh = wrap_180(hm - hm[0])
             ok = np.isfinite(dh) & steady
             ok[0] = False
-            r_head = _wrap180(h_model - dh)[ok]
+            r_head = wrap_180(h_model - dh)[ok]
             acc["heading"][0].append(r_head - (np.mean(r_head) if len(r_head) else 0.0))   # start heading noise
             acc["heading"][1].append(rows_u[ok])
-            acc["heading"][2].append((hm[0] + h_model)[ok] % 360.0)
+            acc["heading"][2].append(wrap_360(hm[0] + h_model)[ok])
             acc["heading"][3].append(np.full(int(ok.sum()), w))
         sp = meas["speed"][rows_u]
         ok = np.isfinite(sp) & steady
@@ -677,7 +674,7 @@ def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
     for i in sorted(last):
         o = run.out[last[i]]
         row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m, "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
-               "roll_deg": math.degrees(o[3]), "heading_deg": math.degrees(o[5]) % 360.0,
+               "roll_deg": math.degrees(o[3]), "heading_deg": wrap_360(math.degrees(o[5])),
                "north_m": o[0], "east_m": o[1], "speed_mps": o[6]}
         for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "density_kgm3", "temperature_c",
                   "salinity_psu"):
