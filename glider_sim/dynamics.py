@@ -5,42 +5,65 @@ u, v, w [m/s, body FRD, relative to the water]; p, q, r [rad/s].
 Integrating the water-relative velocity with body-fixed Kirchhoff momenta is the
 irrotational-current formulation (Fossen 2011 §10.3; Nakamura 2013 Eqs. 11-12).
 
-Inputs u_in (5): pump displacement [m^3, + buoyant], battery offsets x and y [m],
-roll-mass offset y [m], wingtip deflection [rad, + rolls to starboard] (all true values).
+Inputs u_in (Input): pump displacement [m^3, + buoyant], battery offsets x and y [m], roll-mass
+offset y [m], wingtip deflection [rad, + rolls to starboard] (all true values), built by kernel_inputs.
 
-The parameter vector layout is given by the integer constants below; glider_sim.vehicle fills it.
+The parameter vector P is indexed by Param (from the ordered tuple PARAM_NAMES); glider_sim.vehicle
+fills it and the effects library changes it.
 """
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
 from numba import njit
 
 from .frames import rotation
 
-# ---- parameter vector layout -------------------------------------------------------
-G = 0
-MASS = 1                      # total rigid mass [kg]
-FM_X, FM_Y, FM_Z = 2, 3, 4    # first mass moment of the fixed masses about the CB [kg m]
-J_FIXED = 5                   # 9 entries, row-major: J_s + J_added - sum m r^r^ of fixed masses
-MF1, MF2, MF3 = 14, 15, 16    # added masses [kg]
-MP, RP_X, RP_Y, RP_Z = 17, 18, 19, 20   # pitch battery mass and neutral position
-MT, RT_X, RT_Y, RT_Z = 21, 22, 23, 24   # roll mass and neutral position
-V0 = 25                       # neutral displaced volume [m^3]
-EPS = 26                      # hull compressibility [1/Pa]
-ALPHA_T, T_REF = 27, 28       # thermal expansion [1/K], reference temperature [C]
-RPUMP_X, RPUMP_Y, RPUMP_Z = 29, 30, 31
-KD0, KD, KBETA, KL0, KL = 32, 33, 34, 35, 36
-KMR, KQ1, KM0, KM, KQ2, KMY, KQ3 = 37, 38, 39, 40, 41, 42, 43
-KPP, KQQ, KRR = 44, 45, 46    # quadratic rate damping [N m s^2]
-DRAG_GROWTH = 47              # fractional K_D0 growth per second
-TIP_AREA, TIP_ARM, TIP_SLOPE, TIP_AR, TIP_STALL = 48, 49, 50, 51, 52
-CUR_N, CUR_E, SHEAR_N, SHEAR_E = 53, 54, 55, 56
-HULL_L, HULL_D = 57, 58
-SURF_HEAVE_DAMP, SURF_ROT_DAMP = 59, 60
-REST_CLEAR, MU_S, MU_K = 61, 62, 63
-NPARAM = 64
+# ---- parameter vector and input layouts --------------------------------------------------
+# One ordered tuple of names each; glider_sim.vehicle fills the parameters, kernel_inputs the inputs.
+PARAM_NAMES = (
+    "G",                                        # gravity [m/s^2]
+    "MASS",                                     # total rigid mass [kg]
+    "FM_X", "FM_Y", "FM_Z",                     # first mass moment of the fixed masses about the CB [kg m]
+    "J_XX", "J_XY", "J_XZ", "J_YX", "J_YY", "J_YZ", "J_ZX", "J_ZY", "J_ZZ",   # J_s + J_added - sum m r^r^
+    "MF1", "MF2", "MF3",                        # added masses [kg]
+    "MP", "RP_X", "RP_Y", "RP_Z",               # pitch battery mass and neutral position
+    "MT", "RT_X", "RT_Y", "RT_Z",               # roll mass and neutral position
+    "V0",                                       # neutral displaced volume [m^3]
+    "EPS",                                      # hull compressibility [1/Pa]
+    "ALPHA_T", "T_REF",                         # thermal expansion [1/K], reference temperature [C]
+    "RPUMP_X", "RPUMP_Y", "RPUMP_Z",            # pump position [m]
+    "KD0", "KD", "KBETA", "KL0", "KL",          # stream-frame forces (Zhou 2012 Table 2.3)
+    "KMR", "KQ1", "KM0", "KM", "KQ2", "KMY", "KQ3",   # moments and rate damping
+    "KPP", "KQQ", "KRR",                        # quadratic rate damping [N m s^2]
+    "DRAG_GROWTH",                              # fractional K_D0 growth per second
+    "TIP_AREA", "TIP_ARM", "TIP_SLOPE", "TIP_AR", "TIP_STALL",   # deflectable wingtips
+    "CUR_N", "CUR_E", "SHEAR_N", "SHEAR_E",     # ocean_current effect [m/s, 1/s]
+    "HULL_L", "HULL_D",                         # hull length and diameter [m]
+    "SURF_HEAVE_DAMP", "SURF_ROT_DAMP",         # wave-making damping at the surface
+    "REST_CLEAR", "MU_S", "MU_K",               # seabed contact
+)
+Param = IntEnum("Param", PARAM_NAMES, start=0)
+NPARAM = len(Param)
+
+INPUT_NAMES = (
+    "PUMP_M3",                                  # pump displacement [m^3, + buoyant]
+    "BATTERY_X_M", "BATTERY_Y_M",               # battery offsets from neutral [m]
+    "ROLL_MASS_Y_M",                            # roll-mass offset [m]
+    "WINGTIP_RAD",                              # wingtip deflection [rad, + rolls to starboard]
+)
+Input = IntEnum("Input", INPUT_NAMES, start=0)
+NINPUT = len(Input)
+DEG = math.pi / 180.0
+
+
+def kernel_inputs(pump_cc, battery_mm, battery_y_mm=0.0, roll_mass_mm=0.0, wingtip_deg=0.0) -> tuple:
+    """u_in in Input order from the true actuator positions in their reading units (cc, mm, deg);
+    floats give one input vector, arrays one per row."""
+    return pump_cc * 1e-6, battery_mm * 1e-3, battery_y_mm * 1e-3, roll_mass_mm * 1e-3, wingtip_deg * DEG
+
 
 N_SLICES = 8                  # hull slices for the free-surface buoyancy integral
 FREE, RESTING = 0, 1          # contact modes
@@ -100,15 +123,15 @@ def matvec(R, v):
 def water_current(P, prof, dz, depth):
     """Current over ground (NED) at depth: environment profile plus the ocean_current effect."""
     env = profile_at(prof, dz, depth)
-    return (env[PROF_CN] + P[CUR_N] + P[SHEAR_N] * depth,
-            env[PROF_CE] + P[CUR_E] + P[SHEAR_E] * depth)
+    return (env[PROF_CN] + P[Param.CUR_N] + P[Param.SHEAR_N] * depth,
+            env[PROF_CE] + P[Param.CUR_E] + P[Param.SHEAR_E] * depth)
 
 
 @njit(cache=True)
 def displaced_volume(P, pressure_pa, temp_c, pump_m3):
     """V0·(1 − ε p)·(1 + α (T − T_ref)) + ΔV_pump: hull compressibility and thermal expansion
     (effects library; Nakamura 2013 §I notes both are large at 3000 m) plus the buoyancy engine."""
-    return P[V0] * (1.0 - P[EPS] * pressure_pa) * (1.0 + P[ALPHA_T] * (temp_c - P[T_REF])) + pump_m3
+    return P[Param.V0] * (1.0 - P[Param.EPS] * pressure_pa) * (1.0 + P[Param.ALPHA_T] * (temp_c - P[Param.T_REF])) + pump_m3
 
 
 @njit(cache=True)
@@ -126,14 +149,32 @@ def segment_fraction(centre_depth, radius):
 def emerged_slices(P, depth, theta):
     """Per-slice emerged volume fractions of the hull near the surface (sum = emerged share)."""
     d = np.zeros(N_SLICES)
-    half = 0.5 * P[HULL_L]
-    if depth > half + P[HULL_D]:
+    half = 0.5 * P[Param.HULL_L]
+    if depth > half + P[Param.HULL_D]:
         return d
     st = math.sin(theta)
     for i in range(N_SLICES):
-        x = -half + (i + 0.5) * P[HULL_L] / N_SLICES
-        d[i] = (1.0 - segment_fraction(depth - x * st, 0.5 * P[HULL_D])) / N_SLICES
+        x = -half + (i + 0.5) * P[Param.HULL_L] / N_SLICES
+        d[i] = (1.0 - segment_fraction(depth - x * st, 0.5 * P[Param.HULL_D])) / N_SLICES
     return d
+
+
+@njit(cache=True)
+def stream_loads(P, t, alpha, beta, V2, p, q, r):
+    """Drag, side force and lift, and the roll, pitch and yaw moments, in the stream frame (Zhou 2012
+    §2.5.3 Eqs. 2.30-2.35, Table 2.3; Bhatta form): D = (K_D0(1 + f·t) + K_D α²)V², SF = K_β β V²,
+    L = (K_L0 + K_L α)V², M = (K_M0 + K_M α + K_q2 q)V², ... with α → sin α cos α and α² → sin²α,
+    which are bounded through 90°; f is the drag_growth effect."""
+    sa, ca = math.sin(alpha), math.cos(alpha)
+    a_lin = sa * ca                            # = alpha + O(alpha^3)
+    a_sq = sa * sa                             # = alpha^2 + O(alpha^4)
+    drag = (P[Param.KD0] * (1.0 + P[Param.DRAG_GROWTH] * t) + P[Param.KD] * a_sq) * V2
+    side = P[Param.KBETA] * beta * V2
+    lift = (P[Param.KL0] + P[Param.KL] * a_lin) * V2
+    m1 = (P[Param.KMR] * beta + P[Param.KQ1] * p) * V2
+    m2 = (P[Param.KM0] + P[Param.KM] * a_lin + P[Param.KQ2] * q) * V2
+    m3 = (P[Param.KMY] * beta + P[Param.KQ3] * r) * V2
+    return drag, side, lift, m1, m2, m3
 
 
 @njit(cache=True)
@@ -147,26 +188,26 @@ def external_loads(t, x, u_in, P, prof, dz):
     k = R[2, :]                                   # R^T e3: gravity direction in the body frame
     env = profile_at(prof, dz, max(x[2], 0.0))
     rho, pres = env[PROF_RHO], env[PROF_PRES]
-    g = P[G]
+    g = P[Param.G]
 
     # masses and buoyancy (Zhou 2012 eqs. 2.36, 2.39: m0 g R^T e3 and sum r_i x m_i g R^T e3)
     fm = np.empty(3)
-    fm[0] = P[FM_X] + P[MP] * (P[RP_X] + u_in[1]) + P[MT] * P[RT_X]
-    fm[1] = P[FM_Y] + P[MP] * (P[RP_Y] + u_in[2]) + P[MT] * (P[RT_Y] + u_in[3])
-    fm[2] = P[FM_Z] + P[MP] * P[RP_Z] + P[MT] * P[RT_Z]
-    vol = displaced_volume(P, pres, env[PROF_TEMP], u_in[0])
+    fm[0] = P[Param.FM_X] + P[Param.MP] * (P[Param.RP_X] + u_in[Input.BATTERY_X_M]) + P[Param.MT] * P[Param.RT_X]
+    fm[1] = P[Param.FM_Y] + P[Param.MP] * (P[Param.RP_Y] + u_in[Input.BATTERY_Y_M]) + P[Param.MT] * (P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M])
+    fm[2] = P[Param.FM_Z] + P[Param.MP] * P[Param.RP_Z] + P[Param.MT] * P[Param.RT_Z]
+    vol = displaced_volume(P, pres, env[PROF_TEMP], u_in[Input.PUMP_M3])
     emerged = emerged_slices(P, x[2], theta)
     emerged_share = emerged.sum()
     sub = 1.0 - emerged_share
-    F = (P[MASS] - rho * vol * sub) * g * k
+    F = (P[Param.MASS] - rho * vol * sub) * g * k
     T = g * cross(fm, k)
-    rpump = np.array([P[RPUMP_X], P[RPUMP_Y], P[RPUMP_Z]])
-    T -= rho * g * u_in[0] * cross(rpump, k)     # buoyancy of the pump displacement acts at the pump
+    rpump = np.array([P[Param.RPUMP_X], P[Param.RPUMP_Y], P[Param.RPUMP_Z]])
+    T -= rho * g * u_in[Input.PUMP_M3] * cross(rpump, k)     # buoyancy of the pump displacement acts at the pump
     if emerged_share > 0.0:
         # lost buoyancy of each emerged slice acts at that slice: restoring trim at the surface
         arm = 0.0
         for i in range(N_SLICES):
-            arm += emerged[i] * (-0.5 * P[HULL_L] + (i + 0.5) * P[HULL_L] / N_SLICES)
+            arm += emerged[i] * (-0.5 * P[Param.HULL_L] + (i + 0.5) * P[Param.HULL_L] / N_SLICES)
         lost = rho * vol * g * arm
         T[1] += -lost * k[2]
         T[2] += lost * k[1]
@@ -181,14 +222,7 @@ def external_loads(t, x, u_in, P, prof, dz):
         beta = math.asin(min(max(v / Vs, -1.0), 1.0))
         sa, ca = math.sin(alpha), math.cos(alpha)
         sb, cb = math.sin(beta), math.cos(beta)
-        a_lin = sa * ca                            # = alpha + O(alpha^3), bounded through 90 deg
-        a_sq = sa * sa                             # = alpha^2 + O(alpha^4)
-        drag = (P[KD0] * (1.0 + P[DRAG_GROWTH] * t) + P[KD] * a_sq) * V2
-        side = P[KBETA] * beta * V2
-        lift = (P[KL0] + P[KL] * a_lin) * V2
-        m1 = (P[KMR] * beta + P[KQ1] * p) * V2
-        m2 = (P[KM0] + P[KM] * a_lin + P[KQ2] * q) * V2
-        m3 = (P[KMY] * beta + P[KQ3] * r) * V2
+        drag, side, lift, m1, m2, m3 = stream_loads(P, t, alpha, beta, V2, p, q, r)
         # R_BW maps stream-frame (-D, SF, -L) and moments into the body frame (Zhou eq. 2.6-2.9)
         f1, f2, f3 = -drag, side, -lift
         F[0] += sub * (ca * cb * f1 - ca * sb * f2 - sa * f3)
@@ -199,49 +233,49 @@ def external_loads(t, x, u_in, P, prof, dz):
         T[2] += sub * (sa * cb * m1 - sa * sb * m2 + ca * m3)
 
         # deflectable wingtips (Zhou 2012 §3.2, DWM): antisymmetric NACA0012 tip lift increments
-        delta = u_in[4]
-        if P[TIP_AREA] > 0.0 and delta != 0.0:
-            qS = 0.5 * rho * V2 * P[TIP_AREA] * sub
-            stall = P[TIP_STALL]
+        delta = u_in[Input.WINGTIP_RAD]
+        if P[Param.TIP_AREA] > 0.0 and delta != 0.0:
+            qS = 0.5 * rho * V2 * P[Param.TIP_AREA] * sub
+            stall = P[Param.TIP_STALL]
             a0 = min(max(alpha, -stall), stall)
             aL = min(max(alpha + delta, -stall), stall)
             aR = min(max(alpha - delta, -stall), stall)
-            dL_left = qS * P[TIP_SLOPE] * (aL - a0)
-            dL_right = qS * P[TIP_SLOPE] * (aR - a0)
-            k_ind = P[TIP_SLOPE] ** 2 / (math.pi * P[TIP_AR])   # induced drag C_Di = C_L^2/(pi AR)
+            dL_left = qS * P[Param.TIP_SLOPE] * (aL - a0)
+            dL_right = qS * P[Param.TIP_SLOPE] * (aR - a0)
+            k_ind = P[Param.TIP_SLOPE] ** 2 / (math.pi * P[Param.TIP_AR])   # induced drag C_Di = C_L^2/(pi AR)
             dD_left = qS * k_ind * (aL * aL - a0 * a0)
             dD_right = qS * k_ind * (aR * aR - a0 * a0)
-            T[0] += P[TIP_ARM] * (dL_left - dL_right) * ca
-            T[2] += -P[TIP_ARM] * (dD_left - dD_right)
+            T[0] += P[Param.TIP_ARM] * (dL_left - dL_right) * ca
+            T[2] += -P[Param.TIP_ARM] * (dD_left - dD_right)
             F[2] -= (dL_left + dL_right) * ca
             F[0] -= dD_left + dD_right
 
     # quadratic viscous rate damping, dominant near zero speed (Nakamura 2013 §VI, Figs. 29-33)
-    T[0] -= P[KPP] * abs(p) * p
-    T[1] -= P[KQQ] * abs(q) * q
-    T[2] -= P[KRR] * abs(r) * r
+    T[0] -= P[Param.KPP] * abs(p) * p
+    T[1] -= P[Param.KQQ] * abs(q) * q
+    T[2] -= P[Param.KRR] * abs(r) * r
 
     # wave-making damping while the hull pierces the surface (estimated, see vehicle YAML)
     if emerged_share > 0.0:
         ws = min(1.0, emerged_share / 0.02)
         cn, ce = water_current(P, prof, dz, max(x[2], 0.0))
         w_down = R[2, 0] * u + R[2, 1] * v + R[2, 2] * w
-        F -= ws * P[SURF_HEAVE_DAMP] * w_down * k
-        T[0] -= ws * P[SURF_ROT_DAMP] * p
-        T[1] -= ws * P[SURF_ROT_DAMP] * q
+        F -= ws * P[Param.SURF_HEAVE_DAMP] * w_down * k
+        T[0] -= ws * P[Param.SURF_ROT_DAMP] * p
+        T[1] -= ws * P[Param.SURF_ROT_DAMP] * q
     return F, T, sub, rho
 
 
 @njit(cache=True)
 def generalized_inertia(u_in, P):
     """6x6 I = [[M, C], [C^T, J]] with point masses at their current positions (Zhou eqs. 2.21-2.31)."""
-    rp = np.array([P[RP_X] + u_in[1], P[RP_Y] + u_in[2], P[RP_Z]])
-    rt = np.array([P[RT_X], P[RT_Y] + u_in[3], P[RT_Z]])
-    fm = np.array([P[FM_X], P[FM_Y], P[FM_Z]]) + P[MP] * rp + P[MT] * rt
+    rp = np.array([P[Param.RP_X] + u_in[Input.BATTERY_X_M], P[Param.RP_Y] + u_in[Input.BATTERY_Y_M], P[Param.RP_Z]])
+    rt = np.array([P[Param.RT_X], P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M], P[Param.RT_Z]])
+    fm = np.array([P[Param.FM_X], P[Param.FM_Y], P[Param.FM_Z]]) + P[Param.MP] * rp + P[Param.MT] * rt
     I6 = np.zeros((6, 6))
-    I6[0, 0] = P[MASS] + P[MF1]
-    I6[1, 1] = P[MASS] + P[MF2]
-    I6[2, 2] = P[MASS] + P[MF3]
+    I6[0, 0] = P[Param.MASS] + P[Param.MF1]
+    I6[1, 1] = P[Param.MASS] + P[Param.MF2]
+    I6[2, 2] = P[Param.MASS] + P[Param.MF3]
     # C = -sum m r^ ;  D = C^T
     I6[0, 4] = fm[2]
     I6[0, 5] = -fm[1]
@@ -252,9 +286,9 @@ def generalized_inertia(u_in, P):
     for a in range(3):
         for b in range(3):
             I6[3 + b, a] = I6[a, 3 + b]
-            I6[3 + a, 3 + b] = P[J_FIXED + 3 * a + b]
-    _add_point_inertia(I6, P[MP], rp)
-    _add_point_inertia(I6, P[MT], rt)
+            I6[3 + a, 3 + b] = P[Param.J_XX + 3 * a + b]
+    _add_point_inertia(I6, P[Param.MP], rp)
+    _add_point_inertia(I6, P[Param.MT], rt)
     return I6, fm
 
 
@@ -342,7 +376,7 @@ def rhs_split(t, x, u_in, P, prof, dz, B, y_ref):
 @njit(cache=True)
 def _set_rest(x, P, prof, dz, seabed):
     """Place the vehicle lying level on the seabed, at rest over ground."""
-    x[2] = seabed - P[REST_CLEAR]
+    x[2] = seabed - P[Param.REST_CLEAR]
     x[3] = 0.0
     x[4] = 0.0
     x[9] = 0.0
@@ -358,7 +392,7 @@ def _set_rest(x, P, prof, dz, seabed):
 @njit(cache=True)
 def lowest_point_depth(x, P):
     """Depth of the lowest point of a cylindrical hull of length L and diameter D."""
-    return x[2] + 0.5 * P[HULL_L] * abs(math.sin(x[4])) + 0.5 * P[HULL_D] * math.cos(x[4]) * math.cos(x[3])
+    return x[2] + 0.5 * P[Param.HULL_L] * abs(math.sin(x[4])) + 0.5 * P[Param.HULL_D] * math.cos(x[4]) * math.cos(x[3])
 
 
 @njit(cache=True)
@@ -371,17 +405,17 @@ def stiff_damping(x, P):
     V2 = x[6] * x[6] + x[7] * x[7] + x[8] * x[8]
     emerged = emerged_slices(P, x[2], x[4]).sum()
     sub = 1.0 - emerged
-    B[3, 3] = P[KQ1] * V2 * sub - P[KPP] * abs(x[9])
-    B[4, 4] = P[KQ2] * V2 * sub - P[KQQ] * abs(x[10])
-    B[5, 5] = P[KQ3] * V2 * sub - P[KRR] * abs(x[11])
+    B[3, 3] = P[Param.KQ1] * V2 * sub - P[Param.KPP] * abs(x[9])
+    B[4, 4] = P[Param.KQ2] * V2 * sub - P[Param.KQQ] * abs(x[10])
+    B[5, 5] = P[Param.KQ3] * V2 * sub - P[Param.KRR] * abs(x[11])
     if emerged > 0.0:
         ws = min(1.0, emerged / 0.02)
         R = rotation(x[3], x[4], x[5])
         for a in range(3):
             for b in range(3):
-                B[a, b] -= ws * P[SURF_HEAVE_DAMP] * R[2, a] * R[2, b]
-        B[3, 3] -= ws * P[SURF_ROT_DAMP]
-        B[4, 4] -= ws * P[SURF_ROT_DAMP]
+                B[a, b] -= ws * P[Param.SURF_HEAVE_DAMP] * R[2, a] * R[2, b]
+        B[3, 3] -= ws * P[Param.SURF_ROT_DAMP]
+        B[4, 4] -= ws * P[Param.SURF_ROT_DAMP]
     return B
 
 
@@ -406,17 +440,17 @@ def stable_substep(x, u_in, P):
     returns 2/λ_max."""
     I6, fm = generalized_inertia(u_in, P)
     V = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
-    lam = (2.0 * P[KD0] + abs(P[KD])) * V / I6[0, 0]
-    lam = max(lam, abs(P[KBETA]) * V / I6[1, 1])
-    lam = max(lam, abs(P[KL]) * V / I6[2, 2])
-    if x[2] < 0.5 * P[HULL_L] + P[HULL_D]:
-        rho_g = P[MASS] / P[V0] * P[G]
-        lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] / I6[2, 2]))
-        lam = max(lam, math.sqrt(rho_g * P[HULL_D] * P[HULL_L] ** 3 / 12.0 / I6[4, 4]))
+    lam = (2.0 * P[Param.KD0] + abs(P[Param.KD])) * V / I6[0, 0]
+    lam = max(lam, abs(P[Param.KBETA]) * V / I6[1, 1])
+    lam = max(lam, abs(P[Param.KL]) * V / I6[2, 2])
+    if x[2] < 0.5 * P[Param.HULL_L] + P[Param.HULL_D]:
+        rho_g = P[Param.MASS] / P[Param.V0] * P[Param.G]
+        lam = max(lam, math.sqrt(rho_g * P[Param.HULL_D] * P[Param.HULL_L] / I6[2, 2]))
+        lam = max(lam, math.sqrt(rho_g * P[Param.HULL_D] * P[Param.HULL_L] ** 3 / 12.0 / I6[4, 4]))
         # while the hull is piercing the surface its wave damping switches on within a substep,
         # faster than the frozen implicit part follows: treat those rates as explicit then
         if _emergence_changing(x, P):
-            lam = max(lam, P[SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]), P[SURF_HEAVE_DAMP] / I6[2, 2])
+            lam = max(lam, P[Param.SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]), P[Param.SURF_HEAVE_DAMP] / I6[2, 2])
     return 2.0 / lam if lam > 0.0 else np.inf
 
 
@@ -496,23 +530,23 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             vn, vE = ve[0] + cn, ve[1] + ce
             speed = math.sqrt(vn * vn + vE * vE)
             fh = math.sqrt(fe[0] ** 2 + fe[1] ** 2)
-            if speed < 1e-6 and fh <= P[MU_S] * normal:
+            if speed < 1e-6 and fh <= P[Param.MU_S] * normal:
                 done += h
                 continue                            # static friction holds: nothing moves
-            meff = P[MASS] + P[MF1]
+            meff = P[Param.MASS] + P[Param.MF1]
             if speed > 1e-6:
-                an = (fe[0] - P[MU_K] * normal * vn / speed) / meff
-                ae = (fe[1] - P[MU_K] * normal * vE / speed) / meff
+                an = (fe[0] - P[Param.MU_K] * normal * vn / speed) / meff
+                ae = (fe[1] - P[Param.MU_K] * normal * vE / speed) / meff
             else:
-                an = fe[0] * (1.0 - P[MU_K] * normal / fh) / meff
-                ae = fe[1] * (1.0 - P[MU_K] * normal / fh) / meff
+                an = fe[0] * (1.0 - P[Param.MU_K] * normal / fh) / meff
+                ae = fe[1] * (1.0 - P[Param.MU_K] * normal / fh) / meff
             nvn, nve = vn + an * h, vE + ae * h
             if speed > 1e-6 and nvn * vn + nve * vE < 0.0:
                 nvn, nve = 0.0, 0.0                 # friction stops the slide, it cannot reverse it
             x[0] += 0.5 * (vn + nvn) * h
             x[1] += 0.5 * (vE + nve) * h
             seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
-            x[2] = seabed - P[REST_CLEAR]
+            x[2] = seabed - P[Param.REST_CLEAR]
             cn, ce = water_current(P, prof, dz, x[2])
             for a in range(3):
                 x[6 + a] = R[0, a] * (nvn - cn) + R[1, a] * (nve - ce)

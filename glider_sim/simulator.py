@@ -8,7 +8,7 @@ import numpy as np
 from . import dynamics as dyn
 from .actuators import actuators_from_config
 from .config import Section
-from .effects import EffectTargets, apply_effects, parse_effects
+from .effects import resolve_effects
 from .environment import Environment
 from .frames import rotation, wrap_2pi
 from .sensors import SensorSuite
@@ -47,11 +47,15 @@ class Simulator:
         self.env = environment
         self.actuators = actuators_from_config(vehicle.actuator_section())
         self.sensors = SensorSuite.from_config(vehicle.sensors_section(), self.env, seed)
-        self.params = vehicle.param_vector()
-        self.effects = parse_effects(vehicle.effects_section())
-        targets = EffectTargets(self.params, self.sensors, self.actuators)
-        apply_effects(self.effects, targets)
+        targets = resolve_effects(vehicle)
+        self.effects = vehicle.effects
+        self.params = targets.params
         self.offsets = targets.offsets
+        self.sensors.pressure.depth_offset_m = targets.depth_offset_m
+        self.sensors.imu.pitch_bias_rad = targets.pitch_bias_rad
+        self.sensors.compass.heading_bias_rad = targets.heading_bias_rad
+        if "wingtip" in self.actuators:
+            self.actuators["wingtip"].missed_step_fraction = targets.wingtip_missed_step_fraction
         self.h_max, self.h_surface = h_max, h_surface
         max_depth = 1.25 * vehicle.max_depth_m + 50.0
         self.prof, self.dz = kernel_profile(self.env, max_depth)
@@ -59,14 +63,14 @@ class Simulator:
         self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float) for k in ("north", "east", "depth"))
         self.lateral_battery = vehicle.roll_mass is None   # 'roll_mass' actuator moves the battery sideways
         self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip") if k in self.actuators]
-        self.u_in = np.zeros(5)
+        self.u_in = np.zeros(dyn.NINPUT)
         self.external: dict[str, float] | None = None   # actuator positions supplied from outside
         self.info = np.zeros(dyn.NINFO)
         self.t = 0.0
         self.x = np.zeros(12)
         self.mode = dyn.FREE
         self._vel_earth = np.zeros(3)
-        self._specific_force = np.array([0.0, 0.0, -self.params[dyn.G]])
+        self._specific_force = np.array([0.0, 0.0, -self.params[dyn.Param.G]])
         self._sensor_t = 0.0
         self._accel_t = 0.0
         self.surface_zone_m = vehicle.length_m + 2.0
@@ -97,9 +101,9 @@ class Simulator:
     def drop_weight(self, mass_kg: float) -> None:
         """Release an emergency weight carried at the centre of buoyancy: the rigid mass falls by
         mass_kg (no moment change). Non-positive or non-finite values raise ValueError."""
-        if not (math.isfinite(mass_kg) and 0.0 < mass_kg < self.params[dyn.MASS]):
+        if not (math.isfinite(mass_kg) and 0.0 < mass_kg < self.params[dyn.Param.MASS]):
             raise ValueError(f"drop weight must be a positive mass below the vehicle's, got {mass_kg!r}")
-        self.params[dyn.MASS] -= mass_kg
+        self.params[dyn.Param.MASS] -= mass_kg
 
     def set_external_actuators(self, actual: dict[str, float]) -> None:
         """Drive the dynamics with true actuator positions from outside (e.g. the ROS actuator
@@ -112,16 +116,12 @@ class Simulator:
             actual = {name: act.actual for name, act in self.actuators.items()}
         else:
             actual = self.external
-        u = self.u_in
-        if "pump" in actual:
-            u[0] = (actual["pump"] + self.offsets["pump_cc"]) * 1e-6
-        if "battery" in actual:
-            u[1] = (actual["battery"] + self.offsets["battery_mm"]) * 1e-3
-        if "roll_mass" in actual:
-            lateral = actual["roll_mass"] * 1e-3
-            u[2], u[3] = (lateral, 0.0) if self.lateral_battery else (0.0, lateral)
-        if "wingtip" in actual:
-            u[4] = math.radians(actual["wingtip"])
+        lateral = actual.get("roll_mass", 0.0)
+        self.u_in[:] = dyn.kernel_inputs(actual.get("pump", 0.0) + self.offsets["pump_cc"],
+                                         actual.get("battery", 0.0) + self.offsets["battery_mm"],
+                                         battery_y_mm=lateral if self.lateral_battery else 0.0,
+                                         roll_mass_mm=0.0 if self.lateral_battery else lateral,
+                                         wingtip_deg=actual.get("wingtip", 0.0))
 
     def _earth_velocity(self) -> np.ndarray:
         R = rotation(self.x[3], self.x[4], self.x[5])
@@ -187,7 +187,7 @@ class Simulator:
         dt = self.t - self._accel_t
         if dt > 0:
             acc = (vel - self._vel_earth) / dt
-            self._specific_force = R.T @ (acc - np.array([0.0, 0.0, self.params[dyn.G]]))
+            self._specific_force = R.T @ (acc - np.array([0.0, 0.0, self.params[dyn.Param.G]]))
             self._vel_earth = vel
             self._accel_t = self.t
         return self._specific_force

@@ -68,12 +68,14 @@ def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_
     """Steady flight for fixed actuator settings; raises RuntimeError when no equilibrium is found."""
     rho = vehicle.reference_density if density is None else density
     P = vehicle.param_vector() if params is None else params
-    prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.G])
-    lateral = np.array([battery_y_mm * 1e-3, roll_mass_mm * 1e-3, math.radians(wingtip_deg)])
+    prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.Param.G])
+    full = np.array(dyn.kernel_inputs(pump_cc, battery_mm, battery_y_mm, roll_mass_mm, wingtip_deg))
+    lateral = [dyn.Input.BATTERY_Y_M, dyn.Input.ROLL_MASS_Y_M, dyn.Input.WINGTIP_RAD]
 
     def inputs(scale: float) -> np.ndarray:
-        return np.array([pump_cc * 1e-6, battery_mm * 1e-3, scale * lateral[0], scale * lateral[1],
-                         scale * lateral[2]])
+        u = full.copy()
+        u[lateral] *= scale
+        return u
 
     def residual(z, u_in):
         return dyn.rhs(0.0, _state(z, depth_m), u_in, P, prof, dz)[6:12]
@@ -85,10 +87,10 @@ def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_
         raise RuntimeError("vehicle is neutrally buoyant: no steady glide")
     sign = 1.0 if net_down > 0 else -1.0             # +1 dives, -1 climbs
     gamma = math.radians(30.0)
-    speed = math.sqrt(abs(net_down) * math.sin(gamma) / P[dyn.KD0])
+    speed = math.sqrt(abs(net_down) * math.sin(gamma) / P[dyn.Param.KD0])
     alpha = sign * math.radians(2.0)
     z = np.array([speed * math.cos(alpha), 0.0, speed * math.sin(alpha), 0.0, -sign * (gamma - abs(alpha)), 0.0])
-    steps = [0.0] + ([s for s in np.linspace(0.1, 1.0, 10)] if np.any(lateral != 0.0) else [])
+    steps = [0.0] + ([s for s in np.linspace(0.1, 1.0, 10)] if np.any(full[lateral] != 0.0) else [])
     for scale in steps:                              # continuation from the symmetric glide
         sol = root(residual, z, args=(inputs(scale),), method="hybr", options={"xtol": 1e-12})
         if not sol.success or np.max(np.abs(residual(sol.x, inputs(scale)))) > 1e-8:
@@ -106,9 +108,7 @@ def _describe(z, u_in, P, prof, dz, depth_m) -> SteadyResult:
     speed = math.sqrt(u * u + v * v + w * w)
     alpha = math.atan2(w, u)
     beta = math.asin(v / speed)
-    V2 = speed * speed
-    drag = (P[dyn.KD0] + P[dyn.KD] * math.sin(alpha) ** 2) * V2
-    lift = (P[dyn.KL0] + P[dyn.KL] * math.sin(alpha) * math.cos(alpha)) * V2
+    drag, _, lift, _, _, _ = dyn.stream_loads(P, 0.0, alpha, beta, speed * speed, *x[9:12])
     x_rest = x.copy()
     x_rest[6:12] = 0.0
     F, _, _, _ = dyn.external_loads(0.0, x_rest, u_in, P, prof, dz)

@@ -12,9 +12,9 @@ from . import dynamics as dyn
 from .config import ConfigError, Section, load_yaml
 
 HYDRO_KEYS = ("K_D0", "K_D", "K_beta", "K_L0", "K_L", "K_MR", "K_q1", "K_M0", "K_M", "K_q2", "K_MY", "K_q3")
-HYDRO_INDEX = {"K_D0": dyn.KD0, "K_D": dyn.KD, "K_beta": dyn.KBETA, "K_L0": dyn.KL0, "K_L": dyn.KL,
-               "K_MR": dyn.KMR, "K_q1": dyn.KQ1, "K_M0": dyn.KM0, "K_M": dyn.KM, "K_q2": dyn.KQ2,
-               "K_MY": dyn.KMY, "K_q3": dyn.KQ3, "K_pp": dyn.KPP, "K_qq": dyn.KQQ, "K_rr": dyn.KRR}
+HYDRO_INDEX = {"K_D0": dyn.Param.KD0, "K_D": dyn.Param.KD, "K_beta": dyn.Param.KBETA, "K_L0": dyn.Param.KL0, "K_L": dyn.Param.KL,
+               "K_MR": dyn.Param.KMR, "K_q1": dyn.Param.KQ1, "K_M0": dyn.Param.KM0, "K_M": dyn.Param.KM, "K_q2": dyn.Param.KQ2,
+               "K_MY": dyn.Param.KMY, "K_q3": dyn.Param.KQ3, "K_pp": dyn.Param.KPP, "K_qq": dyn.Param.KQQ, "K_rr": dyn.Param.KRR}
 TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
             "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "antenna_position_m",
             "seabed_contact", "surface", "actuators", "effects", "sensors"}
@@ -51,6 +51,7 @@ class Vehicle:
     wingtip: dict = field(default_factory=dict)
     contact: dict = field(default_factory=dict)
     surface: dict = field(default_factory=dict)
+    effects: dict = field(default_factory=dict)        # name -> parameters (glider_sim.effects), checked
 
     @property
     def total_mass(self) -> float:
@@ -64,9 +65,6 @@ class Vehicle:
     def actuator_section(self) -> Section:
         return Section(self.raw.get("actuators"), self.source, "actuators")
 
-    def effects_section(self) -> Section:
-        return Section(self.raw.get("effects"), self.source, "effects")
-
     def sensors_section(self) -> Section:
         return Section(self.raw.get("sensors"), self.source, "sensors")
 
@@ -79,8 +77,8 @@ class Vehicle:
     def param_vector(self, g: float = 9.81) -> np.ndarray:
         """Kernel parameters with every effect off (glider_sim.effects switches them on)."""
         P = np.zeros(dyn.NPARAM)
-        P[dyn.G] = g
-        P[dyn.MASS] = self.total_mass
+        P[dyn.Param.G] = g
+        P[dyn.Param.MASS] = self.total_mass
         fixed_moment = self.hull.mass_kg * self.hull.position_m
         J = np.diag(self.hull_inertia) + np.diag(self.added_inertia)
         for pm in [self.hull] + self.fixed:
@@ -88,34 +86,34 @@ class Vehicle:
             J += pm.mass_kg * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
             if pm is not self.hull:
                 fixed_moment = fixed_moment + pm.mass_kg * r
-        P[dyn.FM_X:dyn.FM_Z + 1] = fixed_moment
-        P[dyn.J_FIXED:dyn.J_FIXED + 9] = J.ravel()
-        P[dyn.MF1:dyn.MF3 + 1] = self.added_mass
-        P[dyn.MP] = self.battery.mass_kg
-        P[dyn.RP_X:dyn.RP_Z + 1] = self.battery.position_m
+        P[dyn.Param.FM_X:dyn.Param.FM_Z + 1] = fixed_moment
+        P[dyn.Param.J_XX:dyn.Param.J_ZZ + 1] = J.ravel()
+        P[dyn.Param.MF1:dyn.Param.MF3 + 1] = self.added_mass
+        P[dyn.Param.MP] = self.battery.mass_kg
+        P[dyn.Param.RP_X:dyn.Param.RP_Z + 1] = self.battery.position_m
         if self.roll_mass is not None:
-            P[dyn.MT] = self.roll_mass.mass_kg
-            P[dyn.RT_X:dyn.RT_Z + 1] = self.roll_mass.position_m
-        P[dyn.V0] = self.neutral_volume_m3
-        P[dyn.T_REF] = 10.0
-        P[dyn.RPUMP_X:dyn.RPUMP_Z + 1] = self.pump_position
+            P[dyn.Param.MT] = self.roll_mass.mass_kg
+            P[dyn.Param.RT_X:dyn.Param.RT_Z + 1] = self.roll_mass.position_m
+        P[dyn.Param.V0] = self.neutral_volume_m3
+        P[dyn.Param.T_REF] = 10.0
+        P[dyn.Param.RPUMP_X:dyn.Param.RPUMP_Z + 1] = self.pump_position
         for key, value in self.hydro.items():
             P[HYDRO_INDEX[key]] = value
         if self.wingtip:
             a0 = self.wingtip["lift_slope_2d_per_rad"]
             ar = self.wingtip["aspect_ratio"]
-            P[dyn.TIP_AREA] = self.wingtip["area_m2"]
-            P[dyn.TIP_ARM] = self.wingtip["arm_m"]
-            P[dyn.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite-span slope (Prandtl lifting line)
-            P[dyn.TIP_AR] = ar
-            P[dyn.TIP_STALL] = math.radians(self.wingtip["stall_deg"])
-        P[dyn.HULL_L] = self.length_m
-        P[dyn.HULL_D] = self.diameter_m
-        P[dyn.SURF_HEAVE_DAMP] = self.surface["heave_damping_ns_per_m"]
-        P[dyn.SURF_ROT_DAMP] = self.surface["roll_pitch_damping_nms"]
-        P[dyn.REST_CLEAR] = self.contact["rest_clearance_m"]
-        P[dyn.MU_S] = self.contact["static_friction"]
-        P[dyn.MU_K] = self.contact["kinetic_friction"]
+            P[dyn.Param.TIP_AREA] = self.wingtip["area_m2"]
+            P[dyn.Param.TIP_ARM] = self.wingtip["arm_m"]
+            P[dyn.Param.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite-span slope (Prandtl lifting line)
+            P[dyn.Param.TIP_AR] = ar
+            P[dyn.Param.TIP_STALL] = math.radians(self.wingtip["stall_deg"])
+        P[dyn.Param.HULL_L] = self.length_m
+        P[dyn.Param.HULL_D] = self.diameter_m
+        P[dyn.Param.SURF_HEAVE_DAMP] = self.surface["heave_damping_ns_per_m"]
+        P[dyn.Param.SURF_ROT_DAMP] = self.surface["roll_pitch_damping_nms"]
+        P[dyn.Param.REST_CLEAR] = self.contact["rest_clearance_m"]
+        P[dyn.Param.MU_S] = self.contact["static_friction"]
+        P[dyn.Param.MU_K] = self.contact["kinetic_friction"]
         return P
 
 
@@ -189,7 +187,7 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
     from .actuators import actuators_from_config
     from .effects import parse_effects
     actuators_from_config(vehicle.actuator_section())
-    parse_effects(vehicle.effects_section())
+    vehicle.effects = parse_effects(Section(data.get("effects"), source, "effects"))
     return vehicle
 
 

@@ -155,7 +155,7 @@ def test_buoyant_slocum_surfaces_and_floats(zhou):
     assert abs(s.vel_down_mps) < 1e-4
     assert -radius < s.depth_m < radius + 0.5 * zhou.length_m * abs(math.sin(s.pitch_rad))
     # Archimedes: the emerged volume carries the 200 cc surplus buoyancy
-    emerged = dyn.emerged_slices(sim.params, sim.x[2], sim.x[4]).sum() * sim.params[dyn.V0]
+    emerged = dyn.emerged_slices(sim.params, sim.x[2], sim.x[4]).sum() * sim.params[dyn.Param.V0]
     assert emerged * 1e6 == pytest.approx(200.0, rel=0.01)
 
 

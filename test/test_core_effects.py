@@ -38,7 +38,7 @@ def test_net_mass_error_speeds_up_the_dive(zhou):
     base = solve_steady(zhou, -233.0, 8.5)
     heavy = zhou.with_effects({"net_mass_error": {"g": 200.0}})
     sim = Simulator(heavy)
-    assert sim.params[dyn.MASS] == pytest.approx(zhou.total_mass + 0.2)
+    assert sim.params[dyn.Param.MASS] == pytest.approx(zhou.total_mass + 0.2)
     r = solve_steady(heavy, -233.0, 8.5, params=sim.params)
     expected = math.sqrt((0.233 + 0.2) / 0.233)          # V² ∝ net weight at a similar glide angle
     assert r.speed_mps / base.speed_mps == pytest.approx(expected, rel=0.03)
@@ -80,7 +80,7 @@ def test_thermal_expansion_in_cold_water(tsukuyomi):
     F2, _, _ = level_rest_loads(sim2, 500.0)
     p = sim2.env.pressure_pa(500.0)
     vol = tsukuyomi.neutral_volume_m3 * (1 - 3e-10 * p) * (1 + alpha * (temp - t_ref))
-    assert F2[2] == pytest.approx((sim2.params[dyn.MASS] - rho * vol) * G, rel=1e-9)
+    assert F2[2] == pytest.approx((sim2.params[dyn.Param.MASS] - rho * vol) * G, rel=1e-9)
 
 
 # ---------------------------------------------------------------- current
@@ -125,8 +125,8 @@ def test_cg_lateral_offset_static_roll(zhou):
     """With the hydrodynamics removed, tan φ = m y / Σ m z (reference §7; Σ m z = 7.6 · 0.065 = 0.494)."""
     y_mm = 0.5
     sim = Simulator(zhou.with_effects({"cg_lateral_offset": {"y_mm": y_mm}}))
-    m = sim.params[dyn.MASS]
-    bottom = sim.params[dyn.FM_Z]
+    m = sim.params[dyn.Param.MASS]
+    bottom = sim.params[dyn.Param.FM_Z]
     assert bottom == pytest.approx(0.494)
     expected = math.atan(m * y_mm * 1e-3 / bottom)
     assert 2.0 <= math.degrees(expected) <= 5.0          # field trial: persistent 2-5° roll
@@ -148,7 +148,7 @@ def test_cg_lateral_offset_roll_bias_in_glide(zhou):
         sim = Simulator(v)
         dive = solve_steady(v, -233.0, 8.5, params=sim.params)
         climb = solve_steady(v, 233.0, -8.5, params=sim.params)
-        static = math.degrees(math.atan(sim.params[dyn.MASS] * y_mm * 1e-3 / 0.494))
+        static = math.degrees(math.atan(sim.params[dyn.Param.MASS] * y_mm * 1e-3 / 0.494))
         rolls[y_mm] = (dive.roll_deg, climb.roll_deg, static)
         assert dive.roll_deg > 0.0 and climb.roll_deg > 0.0
         # reference §7: hydrodynamics lower the dive roll (6.0/9.2 of static) and raise the climb roll (9.5/9.2)
@@ -227,7 +227,7 @@ def test_drag_growth_slows_the_glider_after_days(zhou):
     assert drag10 / drag0 == pytest.approx(1.0 + 10 * f, rel=1e-12)
     # ten days into the deployment the steady dive is slower; it matches the solver with 2·K_D0
     fouled = sim.params.copy()
-    fouled[dyn.KD0] *= 1.0 + 10 * f
+    fouled[dyn.Param.KD0] *= 1.0 + 10 * f
     steady = solve_steady(zhou, -233.0, 8.5, params=fouled)
     clean = solve_steady(zhou, -233.0, 8.5)
     assert steady.speed_mps < 0.9 * clean.speed_mps
