@@ -52,7 +52,7 @@ def _simulate(args) -> int:
 def _effects(args) -> int:
     from .effects import REGISTRY, REQUIRED
     for spec in REGISTRY.values():
-        params = ", ".join(p if d is REQUIRED else f"{p}={d}" for p, d in spec.params.items())
+        params = ", ".join(p if d.default is REQUIRED else f"{p}={d.default}" for p, d in spec.params.items())
         print(f"{spec.name}: {{{params}}}\n    {spec.doc}")
     return 0
 

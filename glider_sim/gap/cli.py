@@ -43,7 +43,7 @@ def _hindcast(args) -> int:
     vehicle = load_vehicle(args.vehicle)
     m = load_measured(args.measured)
     ctx = hc.make_context(m, vehicle, segment(m))
-    spec = hc.model_spec(vehicle, vehicle.raw.get("effects") or {})
+    spec = hc.model_spec(vehicle, vehicle.effects)
     run = hc.simulate(ctx, spec, ctx.windows)
     rows = hc.hindcast_table(ctx, run, spec)
     write_table(args.out, rows, {"vehicle": vehicle.name, "source": "glider_sim hindcast",

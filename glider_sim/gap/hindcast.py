@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from .. import dynamics as dyn
-from ..effects import EffectTargets, apply_effects
+from ..effects import resolve_effects
 from ..frames import wrap_180, wrap_360
 from ..simulator import PROFILE_DZ_M
 from ..vehicle import Vehicle
@@ -40,18 +40,6 @@ H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surfa
                                # kernel shortens them further when stability needs it)
 NOUT = 12                  # north, east, depth, roll, pitch, heading, speed, mode, tw_n, tw_e, free_t, free_z
 DYNAMIC_CHANNELS = ("depth", "pitch", "roll", "heading", "speed")
-
-
-class _SensorStub:
-    """Receives the sensor effects (glider_sim.effects sets these attributes)."""
-    def __init__(self):
-        self.pressure = type("P", (), {"depth_offset_m": 0.0})()
-        self.imu = type("I", (), {"pitch_bias_rad": 0.0})()
-        self.compass = type("C", (), {"heading_bias_rad": 0.0})()
-
-
-class _WingtipStub:
-    missed_step_fraction = 0.0
 
 
 @dataclass
@@ -73,24 +61,19 @@ class ModelSpec:
     def dynamic_key(self) -> tuple:
         """What changes the simulated trajectory (sensor offsets and the current do not: see module doc)."""
         P = self.P.copy()
-        P[[dyn.CUR_E, dyn.CUR_N, dyn.SHEAR_E, dyn.SHEAR_N]] = 0.0
+        P[[dyn.Param.CUR_E, dyn.Param.CUR_N, dyn.Param.SHEAR_E, dyn.Param.SHEAR_N]] = 0.0
         return (P.tobytes(), self.pump_offset_cc, self.battery_offset_mm, self.wingtip_loss, self.wingtip_smooth,
                 self.pitch_bias_deg if self.pitch_drives else 0.0)
 
 
 def model_spec(vehicle: Vehicle, effects: dict, overrides: dict | None = None) -> ModelSpec:
-    """Kernel parameters of `vehicle` with `effects` applied; `overrides` sets parameter-vector
-    entries directly (calibration: index -> value)."""
-    P = vehicle.param_vector()
-    for idx, value in (overrides or {}).items():
-        P[idx] = value
-    sensors, wing = _SensorStub(), _WingtipStub()
-    targets = EffectTargets(P, sensors, {"wingtip": wing})
-    apply_effects(effects, targets)
-    cur = (P[dyn.CUR_E], P[dyn.CUR_N], P[dyn.SHEAR_E], P[dyn.SHEAR_N])
-    return ModelSpec(P, targets.offsets["pump_cc"], targets.offsets["battery_mm"], wing.missed_step_fraction,
-                     sensors.pressure.depth_offset_m, math.degrees(sensors.imu.pitch_bias_rad),
-                     math.degrees(sensors.compass.heading_bias_rad), cur)
+    """Kernel parameters of `vehicle` with `effects` applied through the effect registry; `overrides` sets
+    parameter-vector entries directly (calibration: index -> value)."""
+    t = resolve_effects(vehicle, effects, overrides)
+    P = t.params
+    cur = (P[dyn.Param.CUR_E], P[dyn.Param.CUR_N], P[dyn.Param.SHEAR_E], P[dyn.Param.SHEAR_N])
+    return ModelSpec(P, t.offsets["pump_cc"], t.offsets["battery_mm"], t.wingtip_missed_step_fraction,
+                     t.depth_offset_m, math.degrees(t.pitch_bias_rad), math.degrees(t.heading_bias_rad), cur)
 
 
 # ---- environment and inputs from the data -----------------------------------------------------
@@ -141,8 +124,6 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
     """u_in per row interval (mean of its two ends): true pump m³ and battery m (reported + effect
     offsets), lateral battery / roll mass m, true wingtip rad. Missed wingtip steps: each executed
     step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀) (glider_sim.actuators.WingtipStepper)."""
-    n = len(m.t)
-    U = np.zeros((n, 5))
     pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
     roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
     if spec.wingtip_loss > 0.0 and vehicle.wingtip:
@@ -150,13 +131,11 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
             wing = wing[0] + (1.0 - spec.wingtip_loss) * (wing - wing[0])
         else:
             wing = wingtip_true(wing, spec.wingtip_loss, _wingtip_step(vehicle))
-    U[:, 0] = (pump + spec.pump_offset_cc) * 1e-6
-    U[:, 1] = (batt + spec.battery_offset_mm) * 1e-3
-    if vehicle.roll_mass is None:
-        U[:, 2] = roll_mass * 1e-3
-    else:
-        U[:, 3] = roll_mass * 1e-3
-    U[:, 4] = np.radians(wing)
+    lateral_battery = vehicle.roll_mass is None        # the 'roll_mass' actuator moves the battery sideways
+    U = np.column_stack(np.broadcast_arrays(*dyn.kernel_inputs(
+        pump + spec.pump_offset_cc, batt + spec.battery_offset_mm,
+        battery_y_mm=roll_mass if lateral_battery else 0.0, roll_mass_mm=0.0 if lateral_battery else roll_mass,
+        wingtip_deg=wing)))
     U[:-1] = 0.5 * (U[:-1] + U[1:])
     return U
 
@@ -425,11 +404,11 @@ def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray
     model (Merckelbach et al. 2019, Eqs. 1-4; Zhou 2012 §2.7): θ = γ + α, tan|γ| = D/L with
     D = (K_D0(1 + f t) + K_D α²)U², L = (K_L0 + K_L α)U², and the net buoyancy B balances them,
     |B| = U²·sqrt(D² + L²)/U². Returns (depth rate ż, speed U); no glide (|θ| < 5° or B·θ < 0) gives NaN."""
-    kd0 = P[dyn.KD0] * (1.0 + P[dyn.DRAG_GROWTH] * t)
+    kd0 = P[dyn.Param.KD0] * (1.0 + P[dyn.Param.DRAG_GROWTH] * t)
     sign = np.where(buoyancy_n < 0.0, -1.0, 1.0)            # −1 descends (nose down), +1 climbs
 
     def coefficients(a):                                     # |α| = a, α = −sign·a
-        return kd0 + P[dyn.KD] * a ** 2, np.maximum(np.abs(P[dyn.KL0] - sign * P[dyn.KL] * a), 1e-9)
+        return kd0 + P[dyn.Param.KD] * a ** 2, np.maximum(np.abs(P[dyn.Param.KL0] - sign * P[dyn.Param.KL] * a), 1e-9)
     lo, hi = np.zeros_like(theta), np.full_like(theta, 0.35)
     for _ in range(iterations):                              # bisection on a + |θ| − atan(D/L) = 0
         mid = 0.5 * (lo + hi)
@@ -453,9 +432,9 @@ def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np
     m, P = ctx.m, spec.P
     depth = ctx.depth_ref
     prof = np.array([dyn.profile_at(ctx.prof, ctx.dz, max(d, 0.0)) for d in depth])
-    vol = P[dyn.V0] * (1.0 - P[dyn.EPS] * prof[:, dyn.PROF_PRES]) * \
-        (1.0 + P[dyn.ALPHA_T] * (prof[:, dyn.PROF_TEMP] - P[dyn.T_REF])) + U[:, 0]
-    buoy = P[dyn.G] * (prof[:, dyn.PROF_RHO] * vol - P[dyn.MASS])
+    vol = P[dyn.Param.V0] * (1.0 - P[dyn.Param.EPS] * prof[:, dyn.PROF_PRES]) * \
+        (1.0 + P[dyn.Param.ALPHA_T] * (prof[:, dyn.PROF_TEMP] - P[dyn.Param.T_REF])) + U[:, dyn.Input.PUMP_M3]
+    buoy = P[dyn.Param.G] * (prof[:, dyn.PROF_RHO] * vol - P[dyn.Param.MASS])
     theta = np.radians(_filled(m.col("pitch_deg")) - spec.pitch_bias_deg)
     zdot, speed = steady_longitudinal(theta, buoy, P, m.t - m.t[0])
     r = 0

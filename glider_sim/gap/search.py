@@ -27,6 +27,7 @@ from scipy.optimize import least_squares
 
 from .. import dynamics as dyn
 from ..config import ConfigError
+from ..effects import REGISTRY, EffectSpec
 from . import hindcast as hc
 
 IC_THRESHOLD = 6.0
@@ -47,52 +48,42 @@ UNITS = {"depth": "m", "pitch": "deg", "roll": "deg", "heading": "deg", "speed":
          "surface_depth": "m", "position": "m"}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Candidate:
-    """One searchable effect: which parameters are fitted, their scale (a typical detectable size),
-    bounds, and whether the hindcast must re-simulate ('dynamic') or the effect acts on the outputs
-    only ('analytic': sensor offsets, current, compass)."""
-    name: str
-    params: tuple
-    scale: tuple
-    lower: tuple
-    upper: tuple
-    kind: str
-    fixed: dict = field(default_factory=dict)
-    x0: tuple | None = None
-    discrete: bool = False          # the exact model is a staircase in the parameter (grid refinement)
+    """One searchable effect, a view of its registry entry (glider_sim.effects): the fitted parameters with
+    their scale (a typical detectable size), bounds and prior, and whether the hindcast must re-simulate
+    ('dynamic') or the effect acts on the outputs only ('analytic': sensor offsets, current, compass)."""
+    spec: EffectSpec
+
+    name = property(lambda self: self.spec.name)
+    params = property(lambda self: self.spec.fitted)
+    kind = property(lambda self: self.spec.kind)
+    discrete = property(lambda self: self.spec.discrete)
+    scale = property(lambda self: tuple(self.spec.params[p].scale for p in self.params))
+    lower = property(lambda self: tuple(self.spec.params[p].bounds[0] for p in self.params))
+    upper = property(lambda self: tuple(self.spec.params[p].bounds[1] for p in self.params))
+    magnitudes = property(lambda self: tuple(p for p in self.params if not self.spec.params[p].reference))
+
+    def prior(self, m) -> list:
+        """Where the fit starts: each parameter's prior (a measured column's name: its mean)."""
+        priors = [self.spec.params[p].prior for p in self.params]
+        return [float(np.nanmean(m.col(v))) if isinstance(v, str) else v for v in priors]
 
     def effects(self, x) -> dict:
-        from ..effects import REGISTRY, REQUIRED
-        defaults = {k: v for k, v in REGISTRY[self.name].params.items() if v is not REQUIRED}
-        return {self.name: {**defaults, **self.fixed, **{p: float(v) for p, v in zip(self.params, x)}}}
+        return {self.name: {**self.spec.defaults, **{p: float(v) for p, v in zip(self.params, x)}}}
 
 
-CANDIDATES = [
-    Candidate("hull_compressibility", ("epsilon_per_pa",), (1e-10,), (-5e-9,), (5e-9,), "dynamic"),
-    Candidate("thermal_expansion", ("alpha_per_k", "t_ref_c"), (2e-5, 5.0), (-1e-3, -5.0), (1e-3, 40.0), "dynamic"),
-    Candidate("ocean_current", ("east_mps", "north_mps"), (0.05, 0.05), (-2.0, -2.0), (2.0, 2.0), "analytic"),
-    Candidate("cg_lateral_offset", ("y_mm",), (1.0,), (-50.0,), (50.0,), "dynamic"),
-    Candidate("battery_position_bias", ("mm",), (1.0,), (-50.0,), (50.0,), "dynamic"),
-    Candidate("pump_volume_bias", ("cc",), (10.0,), (-500.0,), (500.0,), "dynamic"),
-    Candidate("drag_growth", ("cd0_fraction_per_day",), (0.2,), (-0.9,), (50.0,), "dynamic"),
-    Candidate("net_mass_error", ("g",), (10.0,), (-2000.0,), (2000.0,), "dynamic"),
-    Candidate("pressure_sensor_offset", ("m",), (0.1,), (-20.0,), (20.0,), "analytic"),
-    Candidate("pitch_sensor_bias", ("deg",), (0.5,), (-20.0,), (20.0,), "analytic"),
-    Candidate("compass_bias", ("deg",), (2.0,), (-45.0,), (45.0,), "analytic"),
-    Candidate("wingtip_missed_steps", ("fraction",), (0.1,), (0.0,), (0.95,), "dynamic", x0=(0.05,),
-              discrete=True),
-]
+CANDIDATES = [Candidate(spec) for spec in REGISTRY.values()]
 CANDIDATE = {c.name: c for c in CANDIDATES}
 
 # --calibrate names: baseline vehicle parameters (kernel parameter index, YAML location, fit mode)
 CALIBRATION = {
-    "K_D0": (dyn.KD0, ("hydrodynamics", "K_D0"), "factor"),      # parasitic drag
-    "K_D": (dyn.KD, ("hydrodynamics", "K_D"), "factor"),         # induced drag
-    "K_L": (dyn.KL, ("hydrodynamics", "K_L"), "factor"),         # lift slope
-    "K_M": (dyn.KM, ("hydrodynamics", "K_M"), "factor"),         # pitch moment slope
-    "K_M0": (dyn.KM0, ("hydrodynamics", "K_M0"), "offset"),      # pitch moment at zero AoA
-    "neutral_volume_m3": (dyn.V0, ("neutral_volume_m3",), "volume"),   # net mass/volume (ballasting)
+    "K_D0": (dyn.Param.KD0, ("hydrodynamics", "K_D0"), "factor"),      # parasitic drag
+    "K_D": (dyn.Param.KD, ("hydrodynamics", "K_D"), "factor"),         # induced drag
+    "K_L": (dyn.Param.KL, ("hydrodynamics", "K_L"), "factor"),         # lift slope
+    "K_M": (dyn.Param.KM, ("hydrodynamics", "K_M"), "factor"),         # pitch moment slope
+    "K_M0": (dyn.Param.KM0, ("hydrodynamics", "K_M0"), "offset"),      # pitch moment at zero AoA
+    "neutral_volume_m3": (dyn.Param.V0, ("neutral_volume_m3",), "volume"),   # net mass/volume (ballasting)
 }
 AUTO_CALIBRATION = ("K_D0", "neutral_volume_m3", "K_L")
 
@@ -309,15 +300,10 @@ class Search:
 
     def fit(self, fixed_effects: dict, cands: list, x0=None, weights=None, quick: bool = False) -> Fit:
         """Fit the parameters of `cands` (a list of Candidates) jointly, `fixed_effects` held."""
-        x0 = np.concatenate([np.array(c.x0 if c.x0 else [0.0] * len(c.params), float) for c in cands]) \
-            if x0 is None else np.asarray(x0, float)
+        x0 = np.array(np.concatenate([c.prior(self.ev.ctx.m) for c in cands]) if x0 is None else x0, float)
         scale = np.concatenate([c.scale for c in cands])
         lo = np.concatenate([c.lower for c in cands])
         hi = np.concatenate([c.upper for c in cands])
-        if any(c.name == "thermal_expansion" for c in cands) and x0 is not None:
-            j = self._offset(cands, "thermal_expansion") + 1
-            if x0[j] == 0.0:
-                x0[j] = float(np.nanmean(self.ev.ctx.m.col("temperature_c")))
         x0 = np.clip(x0, lo + 1e-12 * scale, hi - 1e-12 * scale)
         w = weights or self.weights(self.ev.residuals(fixed_effects))
 
@@ -424,15 +410,6 @@ class Search:
         best = np.array([mids[j]])
         return best
 
-    @staticmethod
-    def _offset(cands, name):
-        i = 0
-        for c in cands:
-            if c.name == name:
-                return i
-            i += len(c.params)
-        return 0
-
 
 def observable(ctx: hc.Context, ev: Evaluator) -> dict:
     """Which candidates this dataset can show at all, with the reason when not."""
@@ -499,7 +476,7 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     rho = ctx.m.col("density_kgm3")
     if "neutral_volume_m3" in names and np.any(np.isfinite(rho)):
         # start from the vehicle re-ballasted for the measured water: V0 = m / median(ρ)
-        x0[names.index("neutral_volume_m3")] = (ctx.vehicle.total_mass / float(np.nanmedian(rho)) - P0[dyn.V0]) * 1e6
+        x0[names.index("neutral_volume_m3")] = (ctx.vehicle.total_mass / float(np.nanmedian(rho)) - P0[dyn.Param.V0]) * 1e6
     # bounds: factors within ×/÷ 4, the neutral volume within ±3 L, moment offsets within ±2 (N m s²/m²)
     lim = np.array([math.log(4.0) if CALIBRATION[n][2] == "factor" else (3000.0 if CALIBRATION[n][2] == "volume"
                     else 2.0) for n in names])

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..effects import REGISTRY
 from ..scenario import ScenarioRunner, load_scenario
 from ..vehicle import Vehicle, parse_vehicle
 
@@ -56,24 +57,11 @@ def generate(scenario_path: str | Path, vehicle: Vehicle, effects: dict, seed: i
 
 
 # Detectability thresholds on the hidden-effect test mission (test/data/gap_yo_mission.yaml: Zhou's
-# Slocum, 1.5 h of 0-120 m yos, 5 s rows, SENSOR_NOISE). Above these the workflow names the effect,
-# recovers its parameters within 20 % and closes >= 80 % of the gap (test_gap_hidden.py); magnitudes
-# are drawn between 1x and 3x the threshold. Parameters not listed keep the value given in `fixed`.
-DETECTABLE = {
-    "hull_compressibility": {"epsilon_per_pa": 1.0e-10},
-    "thermal_expansion": {"alpha_per_k": 8.0e-5},
-    "ocean_current": {"speed_mps": 0.08},
-    "cg_lateral_offset": {"y_mm": 0.5},
-    "battery_position_bias": {"mm": 0.5},
-    "pump_volume_bias": {"cc": 5.0},
-    "drag_growth": {"cd0_fraction_per_day": 1.0},
-    "net_mass_error": {"g": 10.0},
-    "pressure_sensor_offset": {"m": 0.15},
-    "pitch_sensor_bias": {"deg": 0.5},
-    "compass_bias": {"deg": 15.0},
-    "wingtip_missed_steps": {"fraction": 0.1},
-}
-POSITIVE_ONLY = {"wingtip_missed_steps", "drag_growth"}
+# Slocum, 1.5 h of 0-120 m yos, 5 s rows, SENSOR_NOISE), declared with each effect in glider_sim.effects.
+# Above these the workflow names the effect, recovers its parameters within 20 % and closes >= 80 % of the
+# gap (test_gap_hidden.py); magnitudes are drawn between 1x and 3x the threshold.
+DETECTABLE = {name: spec.detectable for name, spec in REGISTRY.items()}
+POSITIVE_ONLY = {name for name, spec in REGISTRY.items() if spec.positive}
 
 
 def draw_hidden(name: str, rng: np.random.Generator, factor: float | None = None) -> dict:

@@ -60,10 +60,9 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
             new_excess = {c: max(fit.rss[c] / search.n_rows[c] - floors[c] ** 2, 0.0) for c in search.channels}
             explained = {c: 1.0 - new_excess[c] / cur_excess[c] for c in gaps if cur_excess[c] > 0}
             p = fit.params[cand.name]
-            # Wald statistic of the fitted parameters (t_ref_c is a reference point, not a magnitude)
-            ks = [k for k in cand.params if k != "t_ref_c"]
+            # Wald statistic of the fitted magnitudes (a reference point such as t_ref_c is not one)
             z = math.sqrt(sum((p[k] / fit.stderr[cand.name][k]) ** 2 if fit.stderr[cand.name][k] > 0 else math.inf
-                              for k in ks))
+                              for k in cand.magnitudes))
             flight_gaps = [c for c in gaps if c != "position"]
             # dead reckoning depends on the flight model: explain the flight channels first
             target = [c for c in explained if c in flight_gaps] if flight_gaps else list(explained)
