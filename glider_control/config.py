@@ -114,7 +114,7 @@ def parse_mission(sec: Section, scenario: Scenario) -> MissionConfig:
     energy.unknown_keys({"hotel_w", "sleep_hotel_w"})
     drop = sec.section("drop_weight", required=False)
     drop.unknown_keys({"mass_kg", "after_s"})
-    fitted = set(vehicle.raw.get("actuators", {}))
+    fitted = set(vehicle.actuators)
     roll_actuator = control.string("roll_actuator", choices=("roll_mass", "wingtip"))
     if roll_actuator not in fitted:
         raise control.error("roll_actuator", f"'{roll_actuator}' is not fitted to vehicle {vehicle.name}")

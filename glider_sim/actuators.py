@@ -7,6 +7,7 @@ vehicle's own controller believes and ``actual`` is the true physical position; 
 ``power_w`` (the mean over the last step) and ``energy_j`` (cumulative); ``is_idle``; ``stuck``,
 for fault injection; and ``reset(position)``.
 ``step`` runs about 15,000 times per simulated 4 h, so it uses plain scalar Python (no numpy).
+Each actuator is a dataclass whose configuration fields (`setting`) are its YAML keys, written once.
 
 Sources: Nam et al. 2017 (buoyancy engine Eqs. 8-10, lead screw Eq. 11); Zhou 2012 thesis
 (deflectable wingtips on a miniature geared stepper; ARTM roll trim mass with ±6 cm travel);
@@ -18,11 +19,26 @@ revolution and omega in rad/s, both use omega/(2*pi) (rev/s) here, so the units 
 from __future__ import annotations
 
 import math
+from dataclasses import MISSING, dataclass, field, fields
+from typing import ClassVar
 
 from .config import Section
 
 TWO_PI = 2.0 * math.pi
 M3_TO_CC = 1e6
+REQUIRED = object()
+
+
+def setting(default=REQUIRED, *, length: int | None = None, **checks):
+    """A configuration field, read from the actuator's YAML section under its own name: a number with
+    Section.number's checks (min, max, positive), or a list of `length` numbers."""
+    meta = {"setting": True, "length": length, "checks": checks}
+    return field(metadata=meta) if default is REQUIRED else field(default=default, metadata=meta)
+
+
+def state(default=0.0):
+    """A state field (not configuration)."""
+    return field(init=False, default=default, repr=False)
 
 
 def _finite(x: float, what: str) -> float:
@@ -32,14 +48,49 @@ def _finite(x: float, what: str) -> float:
     return x
 
 
-def _limits(section: Section, lo_key: str, hi_key: str) -> tuple[float, float]:
-    lo, hi = section.number(lo_key), section.number(hi_key)
-    if hi <= lo:
-        raise section.error(hi_key, f"must be > {lo_key} ({lo}), got {hi}")
-    return lo, hi
+@dataclass(eq=False, slots=True)
+class Actuator:
+    """Shared state and configuration parsing. `LIMITS` names the (min, max) settings."""
+    name: ClassVar[str] = ""
+    LIMITS: ClassVar[tuple[str, str]] = ("", "")
+    velocity: float = state()
+    power_w: float = state()
+    energy_j: float = state()
+    stuck: bool = state(False)
+    last_command_clamped: bool = state(False)
+
+    @classmethod
+    def settings(cls) -> list:
+        return [f for f in fields(cls) if f.metadata.get("setting")]
+
+    @classmethod
+    def read_settings(cls, section: Section) -> dict:
+        """The checked settings of a YAML section; errors name the file and the field."""
+        section.unknown_keys({f.name for f in cls.settings()})
+        values = {}
+        for f in cls.settings():
+            default = None if f.default is MISSING else f.default      # None: required
+            if f.metadata["length"]:
+                values[f.name] = tuple(section.vector(f.name, f.metadata["length"]))
+            else:
+                values[f.name] = section.number(f.name, default, **f.metadata["checks"])
+        lo_key, hi_key = cls.LIMITS
+        if values[hi_key] <= values[lo_key]:
+            raise section.error(hi_key, f"must be > {lo_key} ({values[lo_key]}), got {values[hi_key]}")
+        cls.check(section, values)
+        return values
+
+    @classmethod
+    def check(cls, section: Section, values: dict) -> None:
+        """Further checks across settings (raise section.error)."""
+
+    @classmethod
+    def from_config(cls, section: Section) -> "Actuator":
+        return cls(**cls.read_settings(section))
 
 
-class _LinearActuator:
+@dataclass(eq=False, slots=True)
+class LinearActuator(Actuator):
     """Shared state and motion for continuously positioned, rate-limited actuators.
 
     Motion starts when |target - position| > deadband. Once started, it runs exactly to the
@@ -47,16 +98,22 @@ class _LinearActuator:
     limits, so the position never leaves them. ``actual`` equals ``position`` (closed-loop
     feedback, e.g. a potentiometer on the piston or screw).
     """
-    __slots__ = ("lo", "hi", "deadband", "position", "target", "velocity", "power_w",
-                 "energy_j", "stuck", "last_command_clamped", "_moving")
-    name = ""
+    DEADBAND: ClassVar[str] = ""        # the deadband setting
+    lo: float = state()
+    hi: float = state()
+    deadband: float = state()
+    position: float = state()
+    target: float = state()
+    _moving: bool = state(False)
 
-    def _init_state(self, lo: float, hi: float, deadband: float) -> None:
-        self.lo, self.hi, self.deadband = lo, hi, deadband
-        self.energy_j = 0.0
-        self.stuck = False
-        self.last_command_clamped = False
-        self.reset(min(max(0.0, lo), hi))
+    def __post_init__(self) -> None:
+        lo_key, hi_key = self.LIMITS
+        self.lo, self.hi, self.deadband = getattr(self, lo_key), getattr(self, hi_key), getattr(self, self.DEADBAND)
+        self.derive()
+        self.reset(min(max(0.0, self.lo), self.hi))
+
+    def derive(self) -> None:
+        """Quantities derived from the settings."""
 
     @property
     def actual(self) -> float:
@@ -108,57 +165,44 @@ class _LinearActuator:
         self.power_w = energy / dt
 
 
-class BuoyancyPump(_LinearActuator):
+def _check_dt(dt: float) -> None:
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0, got {dt!r}")
+
+
+@dataclass(eq=False, slots=True)
+class BuoyancyPump(LinearActuator):
     """Buoyancy engine in cc displaced relative to neutral, + = more buoyant (Nam et al. 2017).
 
     ``pressure_pa`` passed to step() is the pressure the pump works against: sea pressure
     relative to the ~1 atm hull interior (gauge). ``pressure_loss_pa`` adds line and valve losses.
     """
-    __slots__ = ("piston_area_m2", "displacement_m3_per_rev", "motor_speed_rad_s", "leak_coeff",
-                 "retract_quartic", "motor_efficiency", "valve_power_w", "pressure_loss_pa",
-                 "_q_theory")
-    name = "pump"
-    KEYS = {"min_cc", "max_cc", "piston_area_m2", "pump_displacement_m3_per_rev",
-            "motor_speed_rad_s", "leak_coeff_m3_per_s_per_pa", "retract_quartic",
-            "motor_efficiency", "valve_power_w", "pressure_loss_pa", "deadband_cc"}
+    name: ClassVar[str] = "pump"
+    LIMITS: ClassVar[tuple[str, str]] = ("min_cc", "max_cc")
+    DEADBAND: ClassVar[str] = "deadband_cc"
+    min_cc: float = setting()
+    max_cc: float = setting()
+    piston_area_m2: float = setting(positive=True)
+    pump_displacement_m3_per_rev: float = setting(positive=True)
+    motor_speed_rad_s: float = setting(positive=True)
+    leak_coeff_m3_per_s_per_pa: float = setting(min=0.0)
+    retract_quartic: tuple = setting(length=5)
+    motor_efficiency: float = setting(positive=True, max=1.0)
+    valve_power_w: float = setting(min=0.0)
+    pressure_loss_pa: float = setting(0.0, min=0.0)
+    deadband_cc: float = setting(0.5, min=0.0)
+    _q_theory: float = state()
 
-    def __init__(self, min_cc, max_cc, piston_area_m2, pump_displacement_m3_per_rev,
-                 motor_speed_rad_s, leak_coeff_m3_per_s_per_pa, retract_quartic,
-                 motor_efficiency, valve_power_w, pressure_loss_pa=0.0, deadband_cc=0.5):
-        self.piston_area_m2 = float(piston_area_m2)
-        self.displacement_m3_per_rev = float(pump_displacement_m3_per_rev)
-        self.motor_speed_rad_s = float(motor_speed_rad_s)
-        self.leak_coeff = float(leak_coeff_m3_per_s_per_pa)
-        self.retract_quartic = tuple(float(a) for a in retract_quartic)
+    def derive(self) -> None:
         if len(self.retract_quartic) != 5:
             raise ValueError("retract_quartic needs 5 coefficients a1..a5")
-        self.motor_efficiency = float(motor_efficiency)
-        self.valve_power_w = float(valve_power_w)
-        self.pressure_loss_pa = float(pressure_loss_pa)
         # Theoretical (leak-free) pump flow D*omega, m3/s (Nam Eq. 9 first term; omega in rev/s).
-        self._q_theory = self.displacement_m3_per_rev * self.motor_speed_rad_s / TWO_PI
-        self._init_state(float(min_cc), float(max_cc), float(deadband_cc))
-
-    @classmethod
-    def from_config(cls, section: Section) -> "BuoyancyPump":
-        section.unknown_keys(cls.KEYS)
-        lo, hi = _limits(section, "min_cc", "max_cc")
-        return cls(lo, hi,
-                   section.number("piston_area_m2", positive=True),
-                   section.number("pump_displacement_m3_per_rev", positive=True),
-                   section.number("motor_speed_rad_s", positive=True),
-                   section.number("leak_coeff_m3_per_s_per_pa", min=0.0),
-                   section.vector("retract_quartic", 5),
-                   section.number("motor_efficiency", positive=True, max=1.0),
-                   section.number("valve_power_w", min=0.0),
-                   section.number("pressure_loss_pa", 0.0, min=0.0),
-                   section.number("deadband_cc", 0.5, min=0.0))
+        self._q_theory = self.pump_displacement_m3_per_rev * self.motor_speed_rad_s / TWO_PI
 
     def pump_out_rate_cc_s(self, pressure_pa: float) -> float:
         """Volume rate when pumping out: q = D*omega - K_leak*P (Nam Eq. 9), 0 if q <= 0."""
-        q = self._q_theory - self.leak_coeff * (pressure_pa + self.pressure_loss_pa)
+        q = self._q_theory - self.leak_coeff_m3_per_s_per_pa * (pressure_pa + self.pressure_loss_pa)
         return q * M3_TO_CC if q > 0.0 else 0.0
-
     def piston_out_speed_m_s(self, pressure_pa: float) -> float:
         """Forward piston speed v_f = q/A (Nam Eq. 8, friction neglected)."""
         return self.pump_out_rate_cc_s(pressure_pa) / M3_TO_CC / self.piston_area_m2
@@ -185,75 +229,56 @@ class BuoyancyPump(_LinearActuator):
         return p * self._q_theory / self.motor_efficiency if p > 0.0 else 0.0
 
     def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        _check_dt(dt)
         if self.target > self.position:   # forward stroke: pump out against the pressure
             self._advance(dt, self.pump_out_rate_cc_s(pressure_pa), self.pump_power_w(pressure_pa))
         else:                              # backward stroke: valve open, the sea pushes the piston in
             self._advance(dt, self.retract_rate_cc_s(depth_m), self.valve_power_w)
 
 
-class LeadScrewBattery(_LinearActuator):
+@dataclass(eq=False, slots=True)
+class LeadScrewBattery(LinearActuator):
     """Pitch battery on a lead screw, in mm from neutral, + = forward (Nam et al. 2017 Eq. 11)."""
-    __slots__ = ("motor_speed_rad_s", "screw_lead_m", "gear_ratio", "motor_power_w", "speed_mm_s")
-    name = "battery"
-    KEYS = {"min_mm", "max_mm", "motor_speed_rad_s", "screw_lead_m", "gear_ratio",
-            "motor_power_w", "deadband_mm"}
+    name: ClassVar[str] = "battery"
+    LIMITS: ClassVar[tuple[str, str]] = ("min_mm", "max_mm")
+    DEADBAND: ClassVar[str] = "deadband_mm"
+    min_mm: float = setting()
+    max_mm: float = setting()
+    motor_speed_rad_s: float = setting(positive=True)
+    screw_lead_m: float = setting(positive=True)
+    gear_ratio: float = setting(positive=True)
+    motor_power_w: float = setting(min=0.0)
+    deadband_mm: float = setting(0.5, min=0.0)
+    speed_mm_s: float = state()
 
-    def __init__(self, min_mm, max_mm, motor_speed_rad_s, screw_lead_m, gear_ratio,
-                 motor_power_w, deadband_mm=0.5):
-        self.motor_speed_rad_s = float(motor_speed_rad_s)
-        self.screw_lead_m = float(screw_lead_m)
-        self.gear_ratio = float(gear_ratio)
-        self.motor_power_w = float(motor_power_w)
+    def derive(self) -> None:
         # Carriage speed v = omega*L_lead/n (Nam Eq. 11; omega in rev/s, L_lead in m/rev), in mm/s.
         self.speed_mm_s = self.motor_speed_rad_s / TWO_PI * self.screw_lead_m / self.gear_ratio * 1e3
-        self._init_state(float(min_mm), float(max_mm), float(deadband_mm))
-
-    @classmethod
-    def from_config(cls, section: Section) -> "LeadScrewBattery":
-        section.unknown_keys(cls.KEYS)
-        lo, hi = _limits(section, "min_mm", "max_mm")
-        return cls(lo, hi,
-                   section.number("motor_speed_rad_s", positive=True),
-                   section.number("screw_lead_m", positive=True),
-                   section.number("gear_ratio", positive=True),
-                   section.number("motor_power_w", min=0.0),
-                   section.number("deadband_mm", 0.5, min=0.0))
 
     def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        _check_dt(dt)
         self._advance(dt, self.speed_mm_s, self.motor_power_w)  # motor_power_w while running
 
 
-class RollMass(_LinearActuator):
+@dataclass(eq=False, slots=True)
+class RollMass(LinearActuator):
     """Lateral roll trim mass in mm, + = starboard: a rate-limited position servo (Zhou 2012 ARTM, ±60 mm)."""
-    __slots__ = ("speed_mm_s", "motor_power_w")
-    name = "roll_mass"
-    KEYS = {"min_mm", "max_mm", "speed_mm_s", "motor_power_w", "deadband_mm"}
-
-    def __init__(self, min_mm, max_mm, speed_mm_s, motor_power_w, deadband_mm=0.5):
-        self.speed_mm_s = float(speed_mm_s)
-        self.motor_power_w = float(motor_power_w)
-        self._init_state(float(min_mm), float(max_mm), float(deadband_mm))
-
-    @classmethod
-    def from_config(cls, section: Section) -> "RollMass":
-        section.unknown_keys(cls.KEYS)
-        lo, hi = _limits(section, "min_mm", "max_mm")
-        return cls(lo, hi,
-                   section.number("speed_mm_s", positive=True),
-                   section.number("motor_power_w", min=0.0),
-                   section.number("deadband_mm", 0.5, min=0.0))
+    name: ClassVar[str] = "roll_mass"
+    LIMITS: ClassVar[tuple[str, str]] = ("min_mm", "max_mm")
+    DEADBAND: ClassVar[str] = "deadband_mm"
+    min_mm: float = setting()
+    max_mm: float = setting()
+    speed_mm_s: float = setting(positive=True)
+    motor_power_w: float = setting(min=0.0)
+    deadband_mm: float = setting(0.5, min=0.0)
 
     def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        _check_dt(dt)
         self._advance(dt, self.speed_mm_s, self.motor_power_w)
 
 
-class WingtipStepper:
+@dataclass(eq=False, slots=True)
+class WingtipStepper(Actuator):
     """Deflectable wingtips on an open-loop miniature geared stepper, in deg, + = rolls to starboard (Zhou 2012 DWM).
 
     Deflection is quantised to whole steps and rate-limited (Zhou 2012 §3.2 reconstruction).
@@ -264,40 +289,36 @@ class WingtipStepper:
     ``actual`` stays within the limits. ``holding_power_w`` (the coil holding current) is drawn
     all the time, so power_w is not 0 at rest unless that is 0.
     """
-    __slots__ = ("step_deg", "max_step_rate_hz", "min_deg", "max_deg", "holding_power_w",
-                 "step_energy_j", "min_steps", "max_steps", "velocity", "power_w", "energy_j",
-                 "stuck", "last_command_clamped", "steps_last", "_count", "_true", "_target",
-                 "_carry", "_miss_acc", "_miss_frac")
-    name = "wingtip"
-    KEYS = {"step_deg", "max_step_rate_hz", "min_deg", "max_deg", "holding_power_w", "step_energy_j"}
+    name: ClassVar[str] = "wingtip"
+    LIMITS: ClassVar[tuple[str, str]] = ("min_deg", "max_deg")
+    step_deg: float = setting(positive=True)
+    max_step_rate_hz: float = setting(positive=True)
+    min_deg: float = setting()
+    max_deg: float = setting()
+    step_energy_j: float = setting(min=0.0)
+    holding_power_w: float = setting(0.0, min=0.0)
+    min_steps: int = state(0)
+    max_steps: int = state(0)
+    steps_last: int = state(0)
+    _count: int = state(0)
+    _true: int = state(0)
+    _target: int = state(0)
+    _carry: float = state()
+    _miss_acc: float = state()
+    _miss_frac: float = state()
 
-    def __init__(self, step_deg, max_step_rate_hz, min_deg, max_deg, step_energy_j,
-                 holding_power_w=0.0):
-        self.step_deg = float(step_deg)
-        self.max_step_rate_hz = float(max_step_rate_hz)
-        self.min_deg, self.max_deg = float(min_deg), float(max_deg)
-        self.step_energy_j = float(step_energy_j)
-        self.holding_power_w = float(holding_power_w)
+    def __post_init__(self) -> None:
         self.min_steps = math.ceil(self.min_deg / self.step_deg - 1e-9)
         self.max_steps = math.floor(self.max_deg / self.step_deg + 1e-9)
         if self.max_steps < self.min_steps:
             raise ValueError("wingtip limits contain no whole step")
-        self.energy_j = 0.0
-        self.stuck = False
-        self.last_command_clamped = False
-        self._miss_frac = 0.0
         self.reset(min(max(0, self.min_steps), self.max_steps) * self.step_deg)
 
     @classmethod
-    def from_config(cls, section: Section) -> "WingtipStepper":
-        section.unknown_keys(cls.KEYS)
-        step = section.number("step_deg", positive=True)
-        lo, hi = _limits(section, "min_deg", "max_deg")
+    def check(cls, section: Section, values: dict) -> None:
+        step, lo, hi = values["step_deg"], values["min_deg"], values["max_deg"]
         if math.floor(hi / step + 1e-9) < math.ceil(lo / step - 1e-9):
             raise section.error("step_deg", f"{step} deg leaves no whole step within [{lo}, {hi}]")
-        return cls(step, section.number("max_step_rate_hz", positive=True), lo, hi,
-                   section.number("step_energy_j", min=0.0),
-                   section.number("holding_power_w", 0.0, min=0.0))
 
     position = property(lambda self: self._count * self.step_deg, doc="deg, the controller's step count")
     actual = property(lambda self: self._true * self.step_deg, doc="deg, the true tip deflection")
@@ -334,8 +355,7 @@ class WingtipStepper:
         return clamped * self.step_deg
 
     def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        _check_dt(dt)
         need = self._target - self._count
         done = 0
         true_before = self._true
@@ -369,8 +389,26 @@ ACTUATOR_TYPES = {"pump": BuoyancyPump, "battery": LeadScrewBattery,
                   "wingtip": WingtipStepper, "roll_mass": RollMass}
 
 
-def actuators_from_config(section: Section) -> dict:
-    """Build the actuators present under the keys pump, battery, wingtip and roll_mass (all optional)."""
+def parse_actuators(section: Section) -> dict[str, dict]:
+    """The checked settings of the actuators present under the keys pump, battery, wingtip and roll_mass
+    (all optional): {name: {setting: value}}."""
     section.unknown_keys(set(ACTUATOR_TYPES))
-    return {key: cls.from_config(section.section(key))
-            for key, cls in ACTUATOR_TYPES.items() if section.has(key)}
+    return {key: cls.read_settings(section.section(key)) for key, cls in ACTUATOR_TYPES.items() if section.has(key)}
+
+
+def actuators_from_config(section: Section) -> dict:
+    """New actuators from an `actuators:` section (no effects applied)."""
+    return {name: ACTUATOR_TYPES[name](**values) for name, values in parse_actuators(section).items()}
+
+
+def build_actuators(vehicle, targets=None) -> dict:
+    """New actuators of `vehicle` (Vehicle.actuators), with its effects on them (the wingtip's missed
+    steps; `targets`: its resolved effects, computed when not given). Serves the simulator and the
+    actuator nodes alike."""
+    if targets is None:
+        from .effects import resolve_effects
+        targets = resolve_effects(vehicle)
+    acts = {name: ACTUATOR_TYPES[name](**values) for name, values in vehicle.actuators.items()}
+    if "wingtip" in acts:
+        acts["wingtip"].missed_step_fraction = targets.wingtip_missed_step_fraction
+    return acts

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from . import dynamics as dyn
-from .actuators import actuators_from_config
+from .actuators import build_actuators
 from .config import Section
 from .effects import resolve_effects
 from .environment import Environment
@@ -45,17 +45,15 @@ class Simulator:
             environment = Environment.from_config(Section(
                 {"density": {"kind": "constant", "value_kgm3": vehicle.reference_density}}, "<defaults>", "environment"))
         self.env = environment
-        self.actuators = actuators_from_config(vehicle.actuator_section())
-        self.sensors = SensorSuite.from_config(vehicle.sensors_section(), self.env, seed)
         targets = resolve_effects(vehicle)
+        self.actuators = build_actuators(vehicle, targets)
+        self.sensors = SensorSuite.from_config(vehicle.sensors_section(), self.env, seed)
         self.effects = vehicle.effects
         self.params = targets.params
         self.offsets = targets.offsets
         self.sensors.pressure.depth_offset_m = targets.depth_offset_m
         self.sensors.imu.pitch_bias_rad = targets.pitch_bias_rad
         self.sensors.compass.heading_bias_rad = targets.heading_bias_rad
-        if "wingtip" in self.actuators:
-            self.actuators["wingtip"].missed_step_fraction = targets.wingtip_missed_step_fraction
         self.h_max, self.h_surface = h_max, h_surface
         max_depth = 1.25 * vehicle.max_depth_m + 50.0
         self.prof, self.dz = kernel_profile(self.env, max_depth)

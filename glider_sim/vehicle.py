@@ -51,6 +51,7 @@ class Vehicle:
     wingtip: dict = field(default_factory=dict)
     contact: dict = field(default_factory=dict)
     surface: dict = field(default_factory=dict)
+    actuators: dict = field(default_factory=dict)      # name -> settings (glider_sim.actuators), checked
     effects: dict = field(default_factory=dict)        # name -> parameters (glider_sim.effects), checked
 
     @property
@@ -61,9 +62,6 @@ class Vehicle:
     def battery_mm_for_cg_shift(self, cg_shift_mm: float) -> float:
         """Battery offset that moves the whole-vehicle CG by cg_shift_mm (m_total·Δx_G = m_p·Δx_p)."""
         return cg_shift_mm * self.total_mass / self.battery.mass_kg
-
-    def actuator_section(self) -> Section:
-        return Section(self.raw.get("actuators"), self.source, "actuators")
 
     def sensors_section(self) -> Section:
         return Section(self.raw.get("sensors"), self.source, "sensors")
@@ -184,9 +182,9 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
         neutral_volume_m3=0.0, wingtip=wingtip, contact=contact, surface=surface)
     vehicle.neutral_volume_m3 = root.number("neutral_volume_m3", vehicle.total_mass / rho_ref, positive=True)
     # parse the sub-configs now so that a bad field fails at load time, naming the file
-    from .actuators import actuators_from_config
+    from .actuators import parse_actuators
     from .effects import parse_effects
-    actuators_from_config(vehicle.actuator_section())
+    vehicle.actuators = parse_actuators(Section(data.get("actuators"), source, "actuators"))
     vehicle.effects = parse_effects(Section(data.get("effects"), source, "effects"))
     return vehicle
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glider_sim.actuators import actuators_from_config
+from glider_sim.actuators import build_actuators
 from glider_sim.config import ConfigError
 from glider_sim.gap import hindcast as hc
 from glider_sim.cli import main as gap_main
@@ -74,7 +74,7 @@ def test_segments_of_the_test_mission(mission_csv):
 def test_wingtip_replay_matches_the_stepper_emulator(zhou):
     """hindcast.wingtip_true rebuilds the true deflection from the reported one exactly."""
     f = 0.23
-    tip = actuators_from_config(zhou.actuator_section())["wingtip"]
+    tip = build_actuators(zhou)["wingtip"]
     tip.missed_step_fraction = f
     reported, actual = [tip.position], [tip.actual]
     for k, target in enumerate([2.0, 0.0, -3.0, 5.0, 0.0, 1.0, -1.0, 0.0] * 3):

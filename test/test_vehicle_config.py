@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from glider_sim import dynamics as dyn
-from glider_sim.actuators import actuators_from_config
+from glider_sim.actuators import build_actuators
 from glider_sim.config import ConfigError
 from glider_sim.simulator import Simulator
 from glider_sim.vehicle import config_path, load_vehicle
@@ -147,6 +147,6 @@ def test_top_level_not_a_mapping(tmp_path):
 def test_shipped_vehicles_load(raw):
     for path in (TSUKUYOMI, ZHOU):
         v = load_vehicle(path)
-        acts = actuators_from_config(v.actuator_section())
+        acts = build_actuators(v)
         assert {"pump", "battery", "roll_mass"} <= set(acts)
-    assert "wingtip" in actuators_from_config(load_vehicle(ZHOU).actuator_section())
+    assert "wingtip" in build_actuators(load_vehicle(ZHOU))

@@ -126,11 +126,11 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
     step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀) (glider_sim.actuators.WingtipStepper)."""
     pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
     roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
-    if spec.wingtip_loss > 0.0 and vehicle.wingtip:
+    if spec.wingtip_loss > 0.0 and "wingtip" in vehicle.actuators:
         if spec.wingtip_smooth:        # differentiable mean: every step keeps (1 − f) of its travel
             wing = wing[0] + (1.0 - spec.wingtip_loss) * (wing - wing[0])
         else:
-            wing = wingtip_true(wing, spec.wingtip_loss, _wingtip_step(vehicle))
+            wing = wingtip_true(wing, spec.wingtip_loss, vehicle.actuators["wingtip"]["step_deg"])
     lateral_battery = vehicle.roll_mass is None        # the 'roll_mass' actuator moves the battery sideways
     U = np.column_stack(np.broadcast_arrays(*dyn.kernel_inputs(
         pump + spec.pump_offset_cc, batt + spec.battery_offset_mm,
@@ -138,10 +138,6 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
         wingtip_deg=wing)))
     U[:-1] = 0.5 * (U[:-1] + U[1:])
     return U
-
-
-def _wingtip_step(vehicle: Vehicle) -> float:
-    return float((vehicle.raw.get("actuators") or {}).get("wingtip", {}).get("step_deg", 0.1125))
 
 
 def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float) -> np.ndarray:

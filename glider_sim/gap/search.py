@@ -387,7 +387,7 @@ class Search:
         lo, hi = max(cand.lower[0], 0.5 * x[0], 1e-4), min(cand.upper[0], 2.0 * x[0] + 0.02)
         ctx = self.ev.ctx
         rep = hc._filled(ctx.m.col("wingtip_deg"))
-        step = hc._wingtip_step(ctx.vehicle)
+        step = ctx.vehicle.actuators["wingtip"]["step_deg"]
         fs = np.linspace(lo, hi, 2000)
         classes: dict = {}
         for f in fs:

@@ -28,16 +28,13 @@ POWER_PERIOD_S = 10.0
 class ActuatorNode(Node):
     def __init__(self, actuator: str):
         super().__init__(f"{actuator}_node", parameter_overrides=SIM_TIME)
-        from glider_sim.actuators import actuators_from_config
-        from glider_sim.effects import EffectTargets, apply_effects, parse_effects
+        from glider_sim.actuators import build_actuators
         scenario = scenario_parameter(self)
         vehicle = scenario.vehicle
-        acts = actuators_from_config(vehicle.actuator_section())
+        acts = build_actuators(vehicle)
         if actuator not in acts:
             raise ValueError(f"vehicle {vehicle.source} has no '{actuator}' actuator")
         self.act = acts[actuator]
-        effects = {k: v for k, v in parse_effects(vehicle.effects_section()).items() if k == "wingtip_missed_steps"}
-        apply_effects(effects, EffectTargets(vehicle.param_vector(), None, acts))
         self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
         self.name = actuator
         cmd_topic, self.joint, unit = names.ACTUATOR_TOPICS[actuator]
@@ -91,7 +88,7 @@ class ActuatorNode(Node):
         velocities = [self.act.velocity]
         efforts = [self.pressure * self.piston_area if self.name == "pump" else 0.0]   # hydraulic load [N]
         if self.name == "wingtip":
-            joints.append("wingtip_actual_deg")
+            joints.append(convert.actual_joint(self.joint))
             positions.append(self.act.actual)
             velocities.append(self.act.velocity)
             efforts.append(0.0)

@@ -39,7 +39,7 @@ class ScheduleNode(Node):
         self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
         self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
-        self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.raw.get("actuators", {})]
+        self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.actuators]
         self.pending: DiagnosticArray | None = None
         self.ready = False
         self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
