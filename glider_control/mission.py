@@ -5,11 +5,14 @@ States (Nakamura 2013 §I, Fig. 1; braking Figs. 36-37):
   IDLE → PRE_DIVE → DIVE → BRAKE → SLEEP → ASCEND → SURFACE → DIVE ... → COMPLETE
   any fault → EMERGENCY_ASCENT (pump to full buoyancy, battery aft, drop weight if not rising);
   the mission is over once it is at the surface, with the reason kept in `reason`.
+Each state has an entry handler (run once on entering it) and a tick handler (run every control
+step while in it), in the one table MissionController.HANDLERS.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 from glider_sim.frames import local_from_latlon, wrap_pi
 
@@ -17,9 +20,22 @@ from .config import MissionConfig
 from .guidance import DeadReckoner, FlightModel, course_to
 from .pid import Pid
 
-IDLE, PRE_DIVE, DIVE, BRAKE, SLEEP, ASCEND, SURFACE, COMPLETE, EMERGENCY = (
-    "IDLE", "PRE_DIVE", "DIVE", "BRAKE", "SLEEP", "ASCEND", "SURFACE", "COMPLETE", "EMERGENCY_ASCENT")
-FLYING = (DIVE, BRAKE, ASCEND)
+
+
+class State(StrEnum):
+    """The mission states; the value is the name logged and published on /glider/mission/state."""
+    IDLE = "IDLE"
+    PRE_DIVE = "PRE_DIVE"
+    DIVE = "DIVE"
+    BRAKE = "BRAKE"
+    SLEEP = "SLEEP"
+    ASCEND = "ASCEND"
+    SURFACE = "SURFACE"
+    COMPLETE = "COMPLETE"
+    EMERGENCY = "EMERGENCY_ASCENT"
+
+
+FLYING = (State.DIVE, State.BRAKE, State.ASCEND)
 RATE_TAU_S = 30.0                  # depth-rate filter time constant
 TOUCHDOWN_STILL_S = 120.0          # depth unchanged this long near the charted seabed = landed
 LIFTOFF_M = 0.5                  # rise above the landing depth that counts as lift-off
@@ -57,11 +73,11 @@ class MissionController:
         """`vehicle`: the glider_sim Vehicle whose actuators, rating and hydrodynamic coefficients
         (for the dead-reckoning flight model) the onboard software knows."""
         self.cfg = cfg
-        self.fitted = set(vehicle.raw.get("actuators", {}))
+        self.fitted = set(vehicle.actuators)
         self.vehicle_max_depth_m = vehicle.max_depth_m
-        hydro = vehicle.raw["hydrodynamics"]
+        hydro = vehicle.hydro
         self.flight = FlightModel(hydro["K_D0"], hydro["K_D"], hydro["K_L"])
-        self.state = IDLE
+        self.state = State.IDLE
         self.reason = ""
         self.done = False
         self.paused = False
@@ -94,24 +110,25 @@ class MissionController:
         self.pinned_since: float | None = None
 
     # ---- operator interface ---------------------------------------------------------
-    def start(self) -> str:
-        if self.state == IDLE:
+    # Each returns (ok, message): ok is False when there was nothing to do.
+    def start(self) -> tuple[bool, str]:
+        if self.state == State.IDLE:
             self.start_requested = True
-            return "starting"
+            return True, "starting"
         if self.paused:
             self.paused = False
-            return "resuming"
-        return f"already running ({self.state})"
+            return True, "resuming"
+        return False, f"already running ({self.state})"
 
-    def abort(self, reason: str = "abort_requested") -> str:
-        if self.state in (EMERGENCY, COMPLETE, IDLE):
-            return f"nothing to abort ({self.state})"
+    def abort(self, reason: str = "abort_requested") -> tuple[bool, str]:
+        if self.state in (State.EMERGENCY, State.COMPLETE, State.IDLE):
+            return False, f"nothing to abort ({self.state})"
         self._emergency(reason)
-        return f"aborting: {reason}"
+        return True, f"aborting: {reason}"
 
-    def pause_at_surface(self) -> str:
+    def pause_at_surface(self) -> tuple[bool, str]:
         self.paused = True
-        return "will hold at the surface after the current cycle"
+        return True, "will hold at the surface after the current cycle"
 
     def request_change(self, name: str, value: float) -> None:
         """Queue a mission change; it takes effect at the next surfacing, between cycles."""
@@ -134,21 +151,20 @@ class MissionController:
         self.t = obs.t
         self._sense(obs, dt)
         self._account(obs, dt)
-        if self.state == IDLE:
+        if self.state == State.IDLE:
             if self.start_requested:
                 self.t_start = obs.t
-                self._enter(PRE_DIVE)
+                self._enter(State.PRE_DIVE)
             return self._flush()
         if self.done:
             return self._flush()
-        if self.state != EMERGENCY:
+        if self.state != State.EMERGENCY:
             reason = self._fault(obs)
             if reason:
                 self._emergency(reason)
-        handler = {PRE_DIVE: self._surface, SURFACE: self._surface, DIVE: self._dive, BRAKE: self._brake,
-                   SLEEP: self._sleep, ASCEND: self._ascend, EMERGENCY: self._emergency_ascent}.get(self.state)
-        if handler is not None:
-            handler(obs, dt)
+        tick = self.HANDLERS[self.state][1]
+        if tick is not None:
+            tick(self, obs, dt)
         return self._flush()
 
     def _flush(self) -> dict[str, float]:
@@ -166,7 +182,7 @@ class MissionController:
             self.last_good["depth"] = obs.t
         if math.isfinite(obs.pitch_rad) and math.isfinite(obs.roll_rad) and math.isfinite(obs.heading_rad):
             self.last_good["attitude"] = obs.t
-        resting = self.state in (SLEEP, IDLE) or (self.state == ASCEND and not self._lifted())
+        resting = self.state in (State.SLEEP, State.IDLE) or (self.state == State.ASCEND and not self._lifted())
         if self.state in FLYING and math.isfinite(obs.pitch_rad) and math.isfinite(self.depth_rate):
             self.speed_h = self.flight.horizontal_speed(self.depth_rate, obs.pitch_rad)
         elif self.state not in FLYING:
@@ -177,32 +193,18 @@ class MissionController:
             self._on_fix(obs)
 
     def _account(self, obs: Observation, dt: float) -> None:
-        if dt <= 0 or self.state == IDLE:
+        if dt <= 0 or self.state == State.IDLE:
             return
-        hotel = self.cfg.sleep_hotel_w if self.state == SLEEP else self.cfg.hotel_w
+        hotel = self.cfg.sleep_hotel_w if self.state == State.SLEEP else self.cfg.hotel_w
         self.energy_j[self.state] = self.energy_j.get(self.state, 0.0) + (obs.power_w + hotel) * dt
 
-    def _enter(self, state: str, note: str = "") -> None:
+    def _enter(self, state: State, note: str = "") -> None:
         self.state, self.state_since = state, self.t
         self._log(note, transition=True)
         self.stall_ref = (self.t, self.depth)
-        cfg = self.cfg
-        if state in (PRE_DIVE, SURFACE):
-            self.first_fix_t, self.surface_fixes = None, []
-            self._set(pump=cfg.surface_pump_cc, battery=cfg.surface_battery_mm, roll=0.0)
-        elif state == DIVE:
-            self._start_leg(cfg.dive, cfg.roll)
-        elif state == BRAKE:
-            self._set(pump=cfg.brake_pump_cc, battery=cfg.brake_battery_mm)
-            self.pinned_since = None
-            self.still_ref = (self.t, self.depth)
-        elif state == SLEEP:
-            self.landing_depth = self.depth
-            self._set(pump=cfg.sleep_pump_cc)
-        elif state == ASCEND:
-            self._start_leg(cfg.climb, cfg.roll_climb)
-        elif state == EMERGENCY:
-            self._set(pump=max(cfg.climb.pump_cc, cfg.surface_pump_cc), battery=cfg.climb.battery_mm, roll=0.0)
+        entry = self.HANDLERS[state][0]
+        if entry is not None:
+            entry(self)
 
     def _log(self, note: str, transition: bool = False) -> None:
         self.events.append({"t": self.t, "state": self.state, "depth_m": self.depth, "cycle": self.cycle,
@@ -232,7 +234,7 @@ class MissionController:
             return "leak"
         if t - self.t_start > cfg.mission_timeout_s:
             return "mission_timeout"
-        if self.state == SLEEP:                  # sensors and actuators are off while sleeping
+        if self.state == State.SLEEP:                  # sensors and actuators are off while sleeping
             return ""
         if math.isfinite(self.depth) and self.depth > cfg.max_depth_m:
             return "depth_limit"
@@ -251,7 +253,7 @@ class MissionController:
         if (cfg.roll_actuator == "wingtip" and self.pinned_since is not None
                 and t - self.pinned_since > cfg.actuator_timeout_s["wingtip"]):
             return "wingtip_fault"
-        if self.state in FLYING and self._pump_idle(obs) and (self.state != ASCEND or self._lifted()):
+        if self.state in FLYING and self._pump_idle(obs) and (self.state != State.ASCEND or self._lifted()):
             t0, d0 = self.stall_ref
             if not math.isfinite(d0) or abs(self.depth - d0) >= cfg.stall_m:
                 self.stall_ref = (t, self.depth)
@@ -267,7 +269,7 @@ class MissionController:
 
     def _emergency(self, reason: str) -> None:
         self.reason = reason
-        self._enter(EMERGENCY, note=reason)
+        self._enter(State.EMERGENCY, note=reason)
 
     def _emergency_ascent(self, obs: Observation, dt: float) -> None:
         rising = math.isfinite(self.depth_rate) and self.depth_rate < -RISING_MPS
@@ -288,7 +290,7 @@ class MissionController:
     def _on_fix(self, obs: Observation) -> None:
         north, east = self._local(*obs.fix)
         self.fixes.append((obs.t, north, east))
-        if self.state not in (PRE_DIVE, SURFACE):
+        if self.state not in (State.PRE_DIVE, State.SURFACE):
             return
         first = self.first_fix_t is None
         if first:
@@ -302,7 +304,7 @@ class MissionController:
             if not self.fixes[:-1]:
                 self.dr.fix(north, east)          # the deployment position is known; nothing after it
             return
-        if first and self.state == SURFACE:
+        if first and self.state == State.SURFACE:
             self.dr.correct(north, east, self.cfg.current_gain, min_flight_s=600.0)
             self.have_dive_current = True
         else:
@@ -341,7 +343,32 @@ class MissionController:
         else:
             self.pinned_since = None
 
-    # ---- states ---------------------------------------------------------------------------
+    # ---- states: entry handlers ---------------------------------------------------------------
+    def _enter_surface(self) -> None:
+        cfg = self.cfg
+        self.first_fix_t, self.surface_fixes = None, []
+        self._set(pump=cfg.surface_pump_cc, battery=cfg.surface_battery_mm, roll=0.0)
+
+    def _enter_dive(self) -> None:
+        self._start_leg(self.cfg.dive, self.cfg.roll)
+
+    def _enter_brake(self) -> None:
+        self._set(pump=self.cfg.brake_pump_cc, battery=self.cfg.brake_battery_mm)
+        self.pinned_since = None
+        self.still_ref = (self.t, self.depth)
+
+    def _enter_sleep(self) -> None:
+        self.landing_depth = self.depth
+        self._set(pump=self.cfg.sleep_pump_cc)
+
+    def _enter_ascend(self) -> None:
+        self._start_leg(self.cfg.climb, self.cfg.roll_climb)
+
+    def _enter_emergency(self) -> None:
+        cfg = self.cfg
+        self._set(pump=max(cfg.climb.pump_cc, cfg.surface_pump_cc), battery=cfg.climb.battery_mm, roll=0.0)
+
+    # ---- states: tick handlers ----------------------------------------------------------------
     def _surface(self, obs: Observation, dt: float) -> None:
         cfg = self.cfg
         if self.first_fix_t is None:
@@ -351,18 +378,18 @@ class MissionController:
             self._log("no GPS fix: diving on dead reckoning")
         if self.t - self.first_fix_t < cfg.transmit_s:
             return
-        if self.state == PRE_DIVE and cfg.gps_correction and not self.have_dive_current:
+        if self.state == State.PRE_DIVE and cfg.gps_correction and not self.have_dive_current:
             self._surface_drift()
         self._apply_pending()
         if self.cycle >= cfg.cycles:
-            self._enter(COMPLETE)
+            self._enter(State.COMPLETE)
             self.done = True
             return
         if self.paused:
             return
         self.heading_sp = course_to(self.dr.north_m, self.dr.east_m, 0.0, 0.0, self.dr.current_north_mps,
                                     self.dr.current_east_mps, 1.0)
-        self._enter(DIVE, note=f"course {math.degrees(self.heading_sp):.0f} deg")
+        self._enter(State.DIVE, note=f"course {math.degrees(self.heading_sp):.0f} deg")
 
     def _surface_drift(self) -> None:
         """Before the first dive: the drift of the surface fixes is the first current estimate."""
@@ -389,7 +416,7 @@ class MissionController:
         margin = 0.5 * ramp_s * max(rate, 0.0) * cfg.brake_trim_rate_ratio
         near_bottom = cfg.brake_altitude_m > 0 and math.isfinite(obs.altitude_m) and obs.altitude_m < cfg.brake_altitude_m
         if rate > 0 and (self.depth >= cfg.seabed_depth_m - margin or near_bottom):
-            self._enter(BRAKE, note=f"margin {margin:.0f} m")
+            self._enter(State.BRAKE, note=f"margin {margin:.0f} m")
 
     def _brake(self, obs: Observation, dt: float) -> None:
         cfg = self.cfg
@@ -401,11 +428,11 @@ class MissionController:
         elif self.t - t0 > TOUCHDOWN_STILL_S and self.depth > cfg.seabed_depth_m - 50.0:
             touched = True
         if touched:
-            self._enter(SLEEP)
+            self._enter(State.SLEEP)
 
     def _sleep(self, obs: Observation, dt: float) -> None:
         if self.t - self.state_since >= self.cfg.sleep_s - 1e-9:
-            self._enter(ASCEND)
+            self._enter(State.ASCEND)
 
     def _lifted(self) -> bool:
         return not math.isfinite(self.landing_depth) or self.depth < self.landing_depth - LIFTOFF_M
@@ -418,16 +445,29 @@ class MissionController:
         if math.isfinite(self.depth) and self.depth < self.cfg.surface_depth_m:
             self.cycle += 1
             self.landing_depth = math.nan
-            self._enter(SURFACE)
+            self._enter(State.SURFACE)
+
+    # state: (entry handler, tick handler)
+    HANDLERS = {
+        State.IDLE: (None, None),
+        State.PRE_DIVE: (_enter_surface, _surface),
+        State.DIVE: (_enter_dive, _dive),
+        State.BRAKE: (_enter_brake, _brake),
+        State.SLEEP: (_enter_sleep, _sleep),
+        State.ASCEND: (_enter_ascend, _ascend),
+        State.SURFACE: (_enter_surface, _surface),
+        State.COMPLETE: (None, None),
+        State.EMERGENCY: (_enter_emergency, _emergency_ascent),
+    }
 
     # ---- for the engine runner ----------------------------------------------------------------
     def wake_time(self) -> float:
         """While sleeping, the next time the controller has something to do."""
-        return self.state_since + self.cfg.sleep_s if self.state == SLEEP else self.t
+        return self.state_since + self.cfg.sleep_s if self.state == State.SLEEP else self.t
 
     def diagnostics(self) -> dict[str, str]:
         values = {"state": self.state, "cycle": self.cycle, "reason": self.reason, "paused": self.paused,
-                  "sensors_powered": self.state != SLEEP, "heading_sp_deg": round(math.degrees(self.heading_sp), 2)
+                  "sensors_powered": self.state != State.SLEEP, "heading_sp_deg": round(math.degrees(self.heading_sp), 2)
                   if math.isfinite(self.heading_sp) else "nan", "roll_sp_deg": round(self.roll_sp, 3),
                   "dr_north_m": round(self.dr.north_m, 1), "dr_east_m": round(self.dr.east_m, 1),
                   "current_north_mps": round(self.dr.current_north_mps, 4),

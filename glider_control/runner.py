@@ -10,7 +10,7 @@ from glider_sim.scenario import antenna_out
 from glider_sim.simulator import REST_STRIDE_S, Simulator
 
 from .config import Mission
-from .mission import BRAKE, DIVE, SLEEP, MissionController, Observation
+from .mission import MissionController, Observation, State
 
 FAULTS = ("pump_stuck", "battery_stuck", "roll_mass_stuck", "wingtip_stuck", "sensor_lost", "leak", "abort",
           "bladder_loss")
@@ -94,12 +94,12 @@ class MissionRunner:
                 self.rows.append(self.row())
                 next_row = sim.t + self.period
             step = dt
-            if ctl.state == SLEEP and sim.on_seabed and sim.actuators_idle:
+            if ctl.state == State.SLEEP and sim.on_seabed and sim.actuators_idle:
                 step = max(dt, min(REST_STRIDE_S, ctl.wake_time() - sim.t))
             sim.step(min(step, t_end - sim.t))
             if int(sim.info[dyn.INFO_TOUCHDOWNS]) > touchdowns:        # the landing, not later re-contacts
                 touchdowns = int(sim.info[dyn.INFO_TOUCHDOWNS])
-                if ctl.state in (DIVE, BRAKE, SLEEP) and landed_cycle != ctl.cycle:
+                if ctl.state in (State.DIVE, State.BRAKE, State.SLEEP) and landed_cycle != ctl.cycle:
                     landed_cycle = ctl.cycle
                     self.touchdown_speeds.append(sim.touchdown_vertical_speed)
         ctl.update(observe(sim))

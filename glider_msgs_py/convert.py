@@ -173,6 +173,29 @@ def joints_from_joint_state(msg: JointState) -> dict[str, tuple[float, float, fl
     return {name: (cols[0][i], cols[1][i], cols[2][i]) for i, name in enumerate(msg.name)}
 
 
+ACTUAL = "_actual"              # joint '<actuator>_actual_<unit>': the true position, where it can differ
+
+
+def actual_joint(joint: str) -> str:
+    """The joint of an actuator's true position: 'wingtip_deg' -> 'wingtip_actual_deg'."""
+    name, unit = joint.rsplit("_", 1)
+    return f"{name}{ACTUAL}_{unit}"
+
+
+def actuator_positions(msg: JointState) -> tuple[dict[str, float], dict[str, float]]:
+    """(reported, actual) positions by actuator name from a /glider/actuators JointState: joint
+    '<actuator>_<unit>' is the position the vehicle reports, '<actuator>_actual_<unit>' the true one
+    (the open-loop wingtip's step count can differ from its deflection). NaN stays NaN."""
+    reported, actual = {}, {}
+    for joint, (position, _, _) in joints_from_joint_state(msg).items():
+        name = joint.rsplit("_", 1)[0]
+        if name.endswith(ACTUAL):
+            actual[name[:-len(ACTUAL)]] = position
+        else:
+            reported[name] = position
+    return reported, actual
+
+
 def power_status(actuator: str, power_w: float, energy_j: float, t: float) -> DiagnosticArray:
     """diagnostic_msgs/DiagnosticArray with one OK status 'glider/<actuator>' carrying power_w and energy_j."""
     status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"glider/{actuator}", hardware_id=actuator,

@@ -11,7 +11,7 @@ import yaml
 
 from glider_control.config import load_mission
 from glider_control.guidance import FlightModel, course_to
-from glider_control.mission import EMERGENCY, MissionController, Observation
+from glider_control.mission import MissionController, Observation, State
 from glider_control.pid import Pid, PidGains
 from glider_control.runner import Fault, MissionRunner
 from glider_sim.config import ConfigError
@@ -153,10 +153,10 @@ def test_every_fault_ends_in_an_emergency_ascent_at_the_surface(reason, tmp_path
     path = variant(tmp_path, base, edit or (lambda d: None))
     runner = MissionRunner(load_mission(path), faults=faults).run()
     ctl = runner.controller
-    assert ctl.state == EMERGENCY and ctl.reason == reason
+    assert ctl.state == State.EMERGENCY and ctl.reason == reason
     assert ctl.done, "the emergency ascent did not reach the surface"
     assert runner.sim.x[2] < 2.0                                    # truly at the surface
-    emergency = next(e for e in ctl.events if e["state"] == EMERGENCY)
+    emergency = next(e for e in ctl.events if e["state"] == State.EMERGENCY)
     assert states(runner)[:2] == ["PRE_DIVE", "DIVE"] and emergency["note"] == reason
     assert ctl.diagnostics()["reason"] == reason
 
@@ -259,7 +259,10 @@ def test_changes_apply_between_cycles_and_pause_holds_at_the_surface(tmp_path):
     paused.controller.pause_at_surface()
     paused.run(max_duration_s=12 * 3600.0)
     assert states(paused) == ["PRE_DIVE"] and not paused.controller.done
-    assert paused.controller.start() == "resuming"
+    assert paused.controller.start() == (True, "resuming")
+    assert paused.controller.start() == (False, "already running (PRE_DIVE)")
+    assert paused.controller.abort() == (True, "aborting: abort_requested")
+    assert paused.controller.abort() == (False, "nothing to abort (EMERGENCY_ASCENT)")
 
 
 def test_controller_rejects_nothing_it_cannot_see():
@@ -268,7 +271,7 @@ def test_controller_rejects_nothing_it_cannot_see():
     ctl = MissionController(mission.config, mission.scenario.vehicle)
     for t in range(0, 120):
         ctl.update(Observation(t=float(t)))
-    assert ctl.state == EMERGENCY and ctl.reason.startswith("sensor_lost")
+    assert ctl.state == State.EMERGENCY and ctl.reason.startswith("sensor_lost")
 
 
 # ---- configuration errors ---------------------------------------------------------------------------

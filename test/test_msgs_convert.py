@@ -1,6 +1,8 @@
 """glider_msgs_py.convert: NED/FRD engine values <-> REP-103/105 (map ENU, base_link FLU) messages."""
 import math
 
+import pytest
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -221,6 +223,16 @@ def test_joint_state_round_trip():
                                                "wingtip_deg": (3.0, 0.5, 0.1), "roll_mass_mm": (0.0, 0.0, 0.0)}
     partial = cv.joints_from_joint_state(JointState(name=["a"], position=[1.0]))
     assert partial["a"][0] == 1.0 and math.isnan(partial["a"][1]) and math.isnan(partial["a"][2])
+
+
+def test_actuator_positions_split_reported_and_actual():
+    """The wingtip publishes its step count and, as wingtip_actual_deg, its true deflection."""
+    assert cv.actual_joint("wingtip_deg") == "wingtip_actual_deg"
+    msg = cv.joint_state(["pump_cc", "wingtip_deg", cv.actual_joint("wingtip_deg"), "roll_mass_mm"],
+                         [250.0, 3.0, 2.7, math.nan], [0.0] * 4, [0.0] * 4, 1.0)
+    reported, actual = cv.actuator_positions(msg)
+    assert reported == {"pump": 250.0, "wingtip": 3.0, "roll_mass": pytest.approx(math.nan, nan_ok=True)}
+    assert actual == {"wingtip": 2.7}
 
 
 def test_power_status_round_trip():

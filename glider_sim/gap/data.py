@@ -17,6 +17,7 @@ from ..frames import euler_from_quaternion, local_from_latlon, wrap_360
 from ..measured import COLUMNS, read_table
 
 CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
+ACTUATOR_COLUMNS = ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm")
 MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
 
 
@@ -140,8 +141,6 @@ def load_bag(path: str | Path) -> Measured:
         s[name][0].append(t)
         s[name][1].append(v)
     fixes = ([], [], [])
-    joint_map = {"pump_cc": "pump_cc", "battery_mm": "battery_mm", "wingtip_deg": "wingtip_deg",
-                 "roll_mass_mm": "roll_mass_mm"}
     for topic, t, msg in _bag_messages(path):
         if topic == "/glider/depth":
             add("depth_m", t, msg.data)
@@ -151,8 +150,8 @@ def load_bag(path: str | Path) -> Measured:
                 add(name, t, math.degrees(angle))
         elif topic == "/glider/actuators":
             for name, pos in zip(msg.name, msg.position):
-                if name in joint_map:
-                    add(joint_map[name], t, pos)
+                if name in ACTUATOR_COLUMNS:        # the reported positions: joints are named as the columns
+                    add(name, t, pos)
         elif topic == "/glider/gps/fix":
             fixes[0].append(t)
             fixes[1].append(msg.latitude)

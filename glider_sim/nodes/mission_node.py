@@ -114,9 +114,9 @@ class MissionNode(Node):
             self.fix = (float(msg.latitude), float(msg.longitude))
 
     def _on_joints(self, msg: JointState) -> None:
-        for joint, (position, _, _) in convert.joints_from_joint_state(msg).items():
-            name = joint.rsplit("_", 1)[0]
-            if name in self.ctl.fitted and joint != "wingtip_actual_deg" and math.isfinite(position):
+        reported, _ = convert.actuator_positions(msg)
+        for name, position in reported.items():
+            if name in self.ctl.fitted and math.isfinite(position):
                 self.positions[name] = position
 
     def _on_power(self, msg: DiagnosticArray) -> None:
@@ -139,8 +139,7 @@ class MissionNode(Node):
         return SetParametersResult(successful=True)
 
     def _trigger(self, handler, response):
-        response.message = handler()
-        response.success = not response.message.startswith(("nothing", "already"))
+        response.success, response.message = handler()
         self.get_logger().info(f"service: {response.message}")
         return response
 
