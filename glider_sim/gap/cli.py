@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import sys
 
-
 CALIBRATE_HELP = ("comma-separated baseline parameters fitted before the search: K_D0 (parasitic drag), "
                   "K_D (induced drag), K_L (lift slope), K_M, K_M0 (pitch moment), neutral_volume_m3 "
                   "(net mass/volume); 'auto' = K_D0,neutral_volume_m3,K_L")
@@ -18,18 +17,21 @@ def _gap(args) -> int:
     from . import report
     from .workflow import run_gap
     vehicle = load_vehicle(args.vehicle)
-    result = run_gap(args.measured, vehicle, args.calibrate, show_progress=not args.json and sys.stderr.isatty())
+    result = run_gap(args.measured, vehicle, args.calibrate,
+                     show_progress=not args.json and sys.stderr.isatty())
     out = report.write(result, args.out, title=f"Model-gap report: {vehicle.name}")
     if args.json:
         print(json.dumps(out))
     else:
         print(result["verdict"])
         for n in result["named_effects"]:
-            ps = ", ".join(f"{k}={v:.4g}±{n['stderr'][k]:.2g}" for k, v in n["params"].items() if k in n["stderr"])
+            ps = ", ".join(f"{k}={v:.4g}±{n['stderr'][k]:.2g}"
+                           for k, v in n["params"].items() if k in n["stderr"])
             print(f"  {n['name']}: {ps} (ΔIC {n['evidence']['delta_ic']:.1f})")
         print("RMSE before: " + ", ".join(f"{c} {v:.3g}" for c, v in result["rmse_before"].items()))
         print("RMSE after:  " + ", ".join(f"{c} {v:.3g}" for c, v in result["rmse_after"].items()))
-        print(f"gap shrink {100 * result['gap_shrink']:.0f}%; {result['model_evaluations']} model evaluations "
+        print(f"gap shrink {100 * result['gap_shrink']:.0f}%; "
+              f"{result['model_evaluations']} model evaluations "
               f"in {result['seconds']:.1f} s; report {out['report']}, vehicle {out['updated_vehicle']}")
     return 0
 
@@ -57,13 +59,15 @@ def _hindcast(args) -> int:
 def add_subcommands(sub) -> None:
     """Register `gap` and `hindcast` on an argparse subparsers object."""
     p = sub.add_parser("gap", help="find and name the effect the model is missing, from measured data")
-    p.add_argument("--measured", required=True, help="bag dir / .mcap, measured-data CSV, or Slocum .dbd/.ebd")
+    p.add_argument("--measured", required=True,
+                   help="bag dir / .mcap, measured-data CSV, or Slocum .dbd/.ebd")
     p.add_argument("--vehicle", required=True)
     p.add_argument("--out", required=True, help="directory for report.md, plots and vehicle_updated.yaml")
     p.add_argument("--calibrate", help=CALIBRATE_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gap)
-    p = sub.add_parser("hindcast", help="drive the model with the measured actuators; write a measured-data table")
+    p = sub.add_parser("hindcast",
+                       help="drive the model with the measured actuators; write a measured-data table")
     p.add_argument("--measured", required=True)
     p.add_argument("--vehicle", required=True)
     p.add_argument("--out", required=True, help="CSV file")

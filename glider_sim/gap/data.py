@@ -99,7 +99,7 @@ def align(streams: dict[str, tuple[np.ndarray, np.ndarray]], fixes: tuple[np.nda
 # ---- CSV -------------------------------------------------------------------------------------
 
 def load_csv(path: str | Path) -> Measured:
-    """A measured-data table (shared/DESIGN.md); any subset of columns, NaN = not measured."""
+    """A measured-data table (glider_sim.measured); any subset of columns, NaN = not measured."""
     data, meta = read_table(path)
     unknown = [c for c in data if c not in COLUMNS]
     if unknown:
@@ -116,19 +116,20 @@ def load_csv(path: str | Path) -> Measured:
 # ---- bags (no rclpy: mcap-ros2-support decoding) ---------------------------------------------
 
 def _bag_messages(path: Path):
-    """(topic, log_time_s, decoded message) from every .mcap of a bag, via mcap_ros2's decoder."""
-    from mcap.reader import make_reader
+    """(topic, log_time_s, decoded message) of a bag, read by glider_msgs_py.bag.read_bag (a recording
+    cut short keeps its complete chunks) and decoded without rclpy by mcap_ros2's decoder from the
+    installed message definitions."""
+    from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    from glider_msgs_py.bag import bag_files
-    for file in bag_files(path):
-        with open(file, "rb") as fh:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            try:
-                for _, channel, message, msg in reader.iter_decoded_messages(log_time_order=False):
-                    yield channel.topic, message.log_time * 1e-9, msg
-            except Exception:               # a recording cut short: keep what was readable
-                continue
+    from glider_msgs_py.bag import message_definition, read_bag
+    factory, decoders = DecoderFactory(), {}
+    for topic, type_name, log_time_ns, data in read_bag(path):
+        if type_name not in decoders:
+            schema = Schema(id=len(decoders) + 1, name=type_name, encoding="ros2msg",
+                            data=message_definition(type_name).encode())
+            decoders[type_name] = factory.decoder_for("cdr", schema)
+        yield topic, log_time_ns * 1e-9, decoders[type_name](data)
 
 
 def load_bag(path: str | Path) -> Measured:
@@ -146,7 +147,8 @@ def load_bag(path: str | Path) -> Measured:
             add("depth_m", t, msg.data)
         elif topic == "/glider/imu":
             q = msg.orientation
-            for name, angle in zip(("roll_deg", "pitch_deg", "heading_deg"), euler_from_quaternion(q.x, q.y, q.z, q.w)):
+            for name, angle in zip(("roll_deg", "pitch_deg", "heading_deg"),
+                                   euler_from_quaternion(q.x, q.y, q.z, q.w)):
                 add(name, t, math.degrees(angle))
         elif topic == "/glider/actuators":
             for name, pos in zip(msg.name, msg.position):

@@ -25,6 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
+from scipy.integrate import cumulative_trapezoid
+from scipy.optimize.elementwise import find_root
+from scipy.stats import median_abs_deviation
 
 from .. import dynamics as dyn
 from ..effects import resolve_effects
@@ -62,8 +65,8 @@ class ModelSpec:
         """What changes the simulated trajectory (sensor offsets and the current do not: see module doc)."""
         P = self.P.copy()
         P[[dyn.Param.CUR_E, dyn.Param.CUR_N, dyn.Param.SHEAR_E, dyn.Param.SHEAR_N]] = 0.0
-        return (P.tobytes(), self.pump_offset_cc, self.battery_offset_mm, self.wingtip_loss, self.wingtip_smooth,
-                self.pitch_bias_deg if self.pitch_drives else 0.0)
+        return (P.tobytes(), self.pump_offset_cc, self.battery_offset_mm, self.wingtip_loss,
+                self.wingtip_smooth, self.pitch_bias_deg if self.pitch_drives else 0.0)
 
 
 def model_spec(vehicle: Vehicle, effects: dict, overrides: dict | None = None) -> ModelSpec:
@@ -98,14 +101,15 @@ def environment_profile(m: Measured, vehicle: Vehicle, max_depth_m: float) -> tu
     prof[dyn.PROF_RHO] = binned("density_kgm3", vehicle.reference_density)
     prof[dyn.PROF_TEMP] = binned("temperature_c", 10.0)
     g = 9.81
-    prof[dyn.PROF_PRES] = np.concatenate([[0.0], np.cumsum(0.5 * (prof[0, 1:] + prof[0, :-1]) * g * PROFILE_DZ_M)])
+    prof[dyn.PROF_PRES] = cumulative_trapezoid(prof[dyn.PROF_RHO] * g, dx=PROFILE_DZ_M, initial=0.0)
     return prof, PROFILE_DZ_M
 
 
 def seabed_depth(m: Measured) -> float:
     """Seabed depth from the altimeter (depth + range·cosφ·cosθ, median), else none (1e6 m)."""
     alt, depth = m.col("altitude_m"), m.col("depth_m")
-    tilt = np.cos(np.radians(np.nan_to_num(m.col("pitch_deg")))) * np.cos(np.radians(np.nan_to_num(m.col("roll_deg"))))
+    pitch, roll = (np.radians(np.nan_to_num(m.col(c))) for c in ("pitch_deg", "roll_deg"))
+    tilt = np.cos(pitch) * np.cos(roll)
     ok = np.isfinite(alt) & (alt > 0.3) & np.isfinite(depth)
     if ok.sum() >= 5:
         return float(np.median(depth[ok] + alt[ok] * tilt[ok]))
@@ -134,7 +138,8 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
     lateral_battery = vehicle.roll_mass is None        # the 'roll_mass' actuator moves the battery sideways
     U = np.column_stack(np.broadcast_arrays(*dyn.kernel_inputs(
         pump + spec.pump_offset_cc, batt + spec.battery_offset_mm,
-        battery_y_mm=roll_mass if lateral_battery else 0.0, roll_mass_mm=0.0 if lateral_battery else roll_mass,
+        battery_y_mm=roll_mass if lateral_battery else 0.0,
+        roll_mass_mm=0.0 if lateral_battery else roll_mass,
         wingtip_deg=wing)))
     U[:-1] = 0.5 * (U[:-1] + U[1:])
     return U
@@ -189,7 +194,7 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
             if k == lengths[w] - 1:
                 break
             dt = t[i + 1] - t[i]
-            slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation is lightly damped
+            slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation lightly damped
             h = h_surf if (x[2] < surf_zone or slow) else h_deep
             n0, e0, z0 = x[0], x[1], x[2]
             resting = mode == dyn.RESTING
@@ -304,7 +309,8 @@ def make_context(m: Measured, vehicle: Vehicle, seg: Segments, window_s: float =
 
 
 SETTLE_S = 60.0
-STILL = {"pump_cc": 50.0, "battery_mm": 8.0, "wingtip_deg": 5.0, "roll_mass_mm": 8.0}   # large moves (inflections)
+# actuator moves this large (inflections) unsettle the flight
+STILL = {"pump_cc": 50.0, "battery_mm": 8.0, "wingtip_deg": 5.0, "roll_mass_mm": 8.0}
 
 
 def settled_rows(m: Measured, settle_s: float = SETTLE_S) -> np.ndarray:
@@ -337,7 +343,8 @@ UNSTEADY_DEG = 0.5
 
 def unsteady_rows(m: Measured, span_s: float = 60.0) -> np.ndarray:
     """Rows inside an attitude oscillation: the 60 s running RMS of roll or pitch about its running
-    mean exceeds UNSTEADY_DEG and three times its median over the record. A hindcast started from samples cannot reproduce the phase of such an
+    mean exceeds UNSTEADY_DEG and three times its median over the record. A hindcast started from
+    samples cannot reproduce the phase of such an
     oscillation (e.g. a growing lateral mode in climbs, wave action), so the dynamic channels skip it."""
     k = max(3, int(round(span_s / m.dt)) | 1)
     bad = np.zeros(len(m.t), bool)
@@ -345,7 +352,9 @@ def unsteady_rows(m: Measured, span_s: float = 60.0) -> np.ndarray:
         v = _filled(m.col(c))
         if len(v) < k:
             continue
-        pad = lambda a: np.pad(a, (k // 2, k // 2), mode="edge")
+
+        def pad(a):
+            return np.pad(a, (k // 2, k // 2), mode="edge")
         mean = np.convolve(pad(v), np.ones(k) / k, mode="valid")
         hf = np.sqrt(np.convolve(pad((v - mean) ** 2), np.ones(k) / k, mode="valid"))
         bad |= hf > max(UNSTEADY_DEG, 3.0 * float(np.median(hf)))
@@ -368,10 +377,12 @@ class Run:
 
 
 def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray | None = None) -> Run:
-    """Run the kernel over `windows`; `init[w]` (12) overrides the measured initial state of unchained windows."""
+    """Run the kernel over `windows`; `init[w]` (12) overrides the measured initial state of unchained
+    windows."""
     m = ctx.m
     U = kernel_inputs(m, ctx.vehicle, spec)
-    x_init = np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts) else np.zeros((0, 12))
+    x_init = (np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts)
+              else np.zeros((0, 12)))
     if init is not None:
         x_init = init.copy()
         for w, s in enumerate(windows.starts):          # measured depth and heading always
@@ -384,8 +395,9 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
         ok = _run_longitudinal(ctx, spec, windows, U, out)
     else:
         try:
-            ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P, ctx.prof,
-                              ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE, ctx.surf_zone, out)
+            ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P,
+                              ctx.prof, ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE,
+                              ctx.surf_zone, out)
         except (ZeroDivisionError, FloatingPointError):       # a model that cannot be integrated at all
             out[:] = np.nan
             ok = False
@@ -394,8 +406,11 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
     return Run(windows, rows, out, bool(ok))
 
 
-def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray, t: np.ndarray,
-                        iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+AOA_MAX_RAD = 0.35        # steady longitudinal model: angles of attack searched in [0, 20°]
+
+
+def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray,
+                        t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Steady glide in the vertical plane driven by the measured pitch, as gliderflight's steady-state
     model (Merckelbach et al. 2019, Eqs. 1-4; Zhou 2012 §2.7): θ = γ + α, tan|γ| = D/L with
     D = (K_D0(1 + f t) + K_D α²)U², L = (K_L0 + K_L α)U², and the net buoyancy B balances them,
@@ -403,16 +418,18 @@ def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray
     kd0 = P[dyn.Param.KD0] * (1.0 + P[dyn.Param.DRAG_GROWTH] * t)
     sign = np.where(buoyancy_n < 0.0, -1.0, 1.0)            # −1 descends (nose down), +1 climbs
 
-    def coefficients(a):                                     # |α| = a, α = −sign·a
-        return kd0 + P[dyn.Param.KD] * a ** 2, np.maximum(np.abs(P[dyn.Param.KL0] - sign * P[dyn.Param.KL] * a), 1e-9)
-    lo, hi = np.zeros_like(theta), np.full_like(theta, 0.35)
-    for _ in range(iterations):                              # bisection on a + |θ| − atan(D/L) = 0
-        mid = 0.5 * (lo + hi)
-        drag, lift = coefficients(mid)
-        up = mid + np.abs(theta) - np.arctan(drag / lift) > 0.0
-        hi, lo = np.where(up, mid, hi), np.where(up, lo, mid)
-    a = 0.5 * (lo + hi)
-    drag, lift = coefficients(a)
+    def coefficients(a, kd0, sign):                          # |α| = a, α = −sign·a
+        lift = np.maximum(np.abs(P[dyn.Param.KL0] - sign * P[dyn.Param.KL] * a), 1e-9)
+        return kd0 + P[dyn.Param.KD] * a ** 2, lift
+
+    def mismatch(a, theta, kd0, sign):                       # a + |θ| − atan(D/L) = 0
+        drag, lift = coefficients(a, kd0, sign)
+        return a + np.abs(theta) - np.arctan(drag / lift)
+    lo, hi = 0.0, AOA_MAX_RAD
+    root = find_root(mismatch, (lo, hi), args=(theta, kd0, sign))
+    # no root in [0, AOA_MAX]: the end the mismatch points to (as a bisection would end)
+    a = np.where(root.success, root.x, np.where(mismatch(hi, theta, kd0, sign) < 0.0, hi, lo))
+    drag, lift = coefficients(a, kd0, sign)
     gamma = sign * np.arctan(drag / lift)
     speed = np.sqrt(np.abs(buoyancy_n) / np.hypot(lift, drag))
     zdot = -speed * np.sin(gamma)
@@ -420,7 +437,8 @@ def steady_longitudinal(theta: np.ndarray, buoyancy_n: np.ndarray, P: np.ndarray
     return np.where(bad, np.nan, zdot), np.where(bad, np.nan, speed)
 
 
-def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np.ndarray, out: np.ndarray) -> bool:
+def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np.ndarray,
+                      out: np.ndarray) -> bool:
     """Hindcast without the battery position: the steady longitudinal model driven by the measured
     (true = measured − pitch bias) pitch; net buoyancy B = g(ρ·V − m) with V from the kernel's
     displaced_volume (hull compressibility, thermal expansion, pump). Depth is the integral of ż
@@ -437,7 +455,7 @@ def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np
     for s, n in zip(windows.starts, windows.lengths):
         i = np.arange(s, s + n)
         rate = np.nan_to_num(zdot[i])
-        z = depth[s] + np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(m.t[i]))])
+        z = depth[s] + cumulative_trapezoid(rate, m.t[i], initial=0.0)
         out[r:r + n, 2] = np.where(np.isfinite(zdot[i]), z, np.nan)
         out[r:r + n, 3] = np.radians(_filled(m.col("roll_deg"))[i])
         out[r:r + n, 4] = theta[i]
@@ -471,71 +489,56 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
               position: "PositionBasis | None" = None) -> Residuals:
     """Model-minus-measured residuals of a run (see the module docstring for the channels)."""
     m = ctx.m
-    res = Residuals()
-    acc = {c: ([], [], [], []) for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth")}
-    meas = {"pitch": m.col("pitch_deg"), "roll": m.col("roll_deg"), "heading": m.col("heading_deg"),
-            "speed": m.col("speed_mps"), "depth": m.col("depth_m")}
+    parts = {c: ([], [], [], []) for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth")}
+
+    def add(channel, ok, residual, model, rows, window, centre=False):
+        """Keep the rows `ok` of a window's residual (less its mean if `centre`: an arbitrary start)."""
+        r = residual[ok]
+        values, row_list, models, windows = parts[channel]
+        values.append(r - (np.mean(r) if centre and len(r) else 0.0))
+        row_list.append(rows[ok])
+        models.append(model[ok])
+        windows.append(np.full(int(ok.sum()), window))
+
     burn = int(round(burn_in_s / m.dt))
-    SURFACE_SETTLE = max(burn, int(round(30.0 / m.dt)))     # heave settles after the depth re-set
+    surface_settle = max(burn, int(round(30.0 / m.dt)))     # heave settles after the depth re-set
+    depth, heading = m.col("depth_m"), m.col("heading_deg")
     for w, sl in enumerate(run.window_slices()):
-        rows = run.rows[sl]
-        o = run.out[sl]
-        k0 = min(burn, len(rows) - 1)          # a diverged window keeps its rows, as NaN (penalised)
-        rows_u, o_u = rows[k0:], o[k0:]
-        if len(rows_u) < 2:
-            continue
         phase = run.windows.phase[w]
-        if phase == "surface" and ctx.longitudinal:
+        if phase == "rest" or (phase == "surface" and ctx.longitudinal):
             continue                    # the steady longitudinal model has no floating state
+        n = len(run.rows[sl])
+        if n <= burn + 1:
+            continue                    # nothing left after the burn-in
+        k0 = min(surface_settle if phase == "surface" else burn, n - 1)
+        rows, o = run.rows[sl][k0:], run.out[sl][k0:]   # a diverged window keeps its rows, as NaN (penalised)
         if phase == "surface":
-            rows_u, o_u = rows[min(SURFACE_SETTLE, len(rows) - 1):], o[min(SURFACE_SETTLE, len(rows) - 1):]
-            d = meas["depth"][rows_u]
-            ok = np.isfinite(d)
-            acc["surface_depth"][0].append((o_u[:, 2] + spec.depth_offset_m - d)[ok])
-            acc["surface_depth"][1].append(rows_u[ok])
-            acc["surface_depth"][2].append((o_u[:, 2] + spec.depth_offset_m)[ok])
-            acc["surface_depth"][3].append(np.full(int(ok.sum()), w))
+            floating = o[:, 2] + spec.depth_offset_m
+            add("surface_depth", np.isfinite(depth[rows]), floating - depth[rows], floating, rows, w)
             continue
-        if phase == "rest":
-            continue
-        r0 = rows_u[0]
-        d_model = o_u[:, 2] - o_u[0, 2]
-        d_meas = meas["depth"][rows_u] - ctx.depth_ref[r0]
-        steady = ctx.settled[rows_u] & (ctx.depth_ref[rows_u] > ctx.surf_zone)
+        steady = ctx.settled[rows] & (ctx.depth_ref[rows] > ctx.surf_zone)
+        d_model = o[:, 2] - o[0, 2]
+        d_meas = depth[rows] - ctx.depth_ref[rows[0]]
         ok = np.isfinite(d_meas) & steady
         ok[0] = False
-        r_depth = (d_model - d_meas)[ok]
-        acc["depth"][0].append(r_depth - (np.mean(r_depth) if len(r_depth) else 0.0))   # start depth is arbitrary
-        acc["depth"][1].append(rows_u[ok])
-        acc["depth"][2].append((ctx.depth_ref[r0] + d_model)[ok])
-        acc["depth"][3].append(np.full(int(ok.sum()), w))
+        add("depth", ok, d_model - d_meas, ctx.depth_ref[rows[0]] + d_model, rows, w, centre=True)
         for c, col, bias in (("pitch", 4, spec.pitch_bias_deg), ("roll", 3, 0.0)):
-            mod = np.degrees(o_u[:, col]) + bias
-            v = meas[c][rows_u]
-            ok = np.isfinite(v) & steady
-            acc[c][0].append((mod - v)[ok])
-            acc[c][1].append(rows_u[ok])
-            acc[c][2].append(mod[ok])
-            acc[c][3].append(np.full(int(ok.sum()), w))
-        h_model = np.degrees(o_u[:, 5] - o_u[0, 5])
-        hm = meas["heading"][rows_u]
+            model = np.degrees(o[:, col]) + bias
+            v = m.col(c + "_deg")[rows]
+            add(c, np.isfinite(v) & steady, model - v, model, rows, w)
+        h_model = np.degrees(o[:, 5] - o[0, 5])
+        hm = heading[rows]
         if np.isfinite(hm[0]):
             dh = wrap_180(hm - hm[0])
             ok = np.isfinite(dh) & steady
             ok[0] = False
-            r_head = wrap_180(h_model - dh)[ok]
-            acc["heading"][0].append(r_head - (np.mean(r_head) if len(r_head) else 0.0))   # start heading noise
-            acc["heading"][1].append(rows_u[ok])
-            acc["heading"][2].append(wrap_360(hm[0] + h_model)[ok])
-            acc["heading"][3].append(np.full(int(ok.sum()), w))
-        sp = meas["speed"][rows_u]
+            add("heading", ok, wrap_180(h_model - dh), wrap_360(hm[0] + h_model), rows, w, centre=True)
+        sp = m.col("speed_mps")[rows]
         ok = np.isfinite(sp) & steady
         if ok.any():
-            acc["speed"][0].append((o_u[:, 6] - sp)[ok])
-            acc["speed"][1].append(rows_u[ok])
-            acc["speed"][2].append(o_u[ok, 6])
-            acc["speed"][3].append(np.full(int(ok.sum()), w))
-    for c, (v, r, mod, win) in acc.items():
+            add("speed", ok, o[:, 6] - sp, o[:, 6], rows, w)
+    res = Residuals()
+    for c, (v, r, mod, win) in parts.items():
         if v and sum(len(a) for a in v):
             res.values[c] = np.concatenate(v)
             res.rows[c] = np.concatenate(r)
@@ -544,7 +547,8 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
     if position is not None and len(position.pairs):
         pred = position.predict(spec)
         # each pair scaled to a common POSITION_REF_M uncertainty: σ² = 2σ_gps² + (DR_FRACTION·distance)²
-        sigma = np.sqrt(2.0 * position.gps_sigma ** 2 + (DR_FRACTION * np.hypot(position.D[:, 0], position.D[:, 1])) ** 2)
+        distance = np.hypot(position.D[:, 0], position.D[:, 1])
+        sigma = np.sqrt(2.0 * position.gps_sigma ** 2 + (DR_FRACTION * distance) ** 2)
         res.values["position"] = ((pred - position.gps) * (POSITION_REF_M / sigma)[:, None]).ravel()
         res.rows["position"] = np.repeat(position.rows, 2)
         res.model["position"] = pred.ravel()
@@ -554,7 +558,7 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
 # ---- dead reckoning between GPS fixes ------------------------------------------------------------
 
 MIN_FIX_SPACING_S = 120.0
-DR_FRACTION = 0.05         # dead-reckoning resolution of the hindcast: 5 % of the distance flown (turning flight)
+DR_FRACTION = 0.05         # dead-reckoning resolution of the hindcast: 5 % of the distance flown (turns)
 POSITION_REF_M = 10.0      # position residuals are expressed at this common uncertainty
 MIN_PAIR_DISTANCE_M = 50.0 # fix pairs must span this much dead-reckoned travel through the water
 
@@ -574,6 +578,11 @@ class PositionBasis:
     rows: np.ndarray               # data row of the later fix
     gps_sigma: float = 5.0         # GPS noise per axis, m (robust second differences of the fixes)
 
+    @classmethod
+    def empty(cls) -> "PositionBasis":
+        return cls(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
+                   np.zeros(0, int))
+
     def predict(self, spec: ModelSpec) -> np.ndarray:
         b = math.radians(spec.compass_bias_deg)
         c, s = math.cos(b), math.sin(b)
@@ -586,8 +595,7 @@ class PositionBasis:
 def position_basis(ctx: Context, full: Run) -> PositionBasis:
     m = ctx.m
     if len(m.fix_t) < 2 or not full.ok:
-        return PositionBasis(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
-                             np.zeros(0, int))
+        return PositionBasis.empty()
     # cumulative series on the run's (window-major, chained) rows; keep the last entry per data row
     rows = full.rows
     last = {}
@@ -630,13 +638,13 @@ def position_basis(ctx: Context, full: Run) -> PositionBasis:
         G.append((m.fix_north[b] - m.fix_north[a], m.fix_east[b] - m.fix_east[a]))
         R.append(keys[ib])
     if not pairs:
-        return PositionBasis(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
-                             np.zeros(0, int))
+        return PositionBasis.empty()
     gps_sigma = 5.0
     if len(m.fix_north) > 10:
         d2 = np.concatenate([np.diff(m.fix_north, 2), np.diff(m.fix_east, 2)])
-        gps_sigma = max(float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0)), 2.0)
-    return PositionBasis(np.array(pairs), np.array(D), np.array(T), np.array(Z), np.array(G), np.array(R), gps_sigma)
+        gps_sigma = max(float(median_abs_deviation(d2, scale="normal")) / math.sqrt(6.0), 2.0)
+    return PositionBasis(np.array(pairs), np.array(D), np.array(T), np.array(Z), np.array(G), np.array(R),
+                         gps_sigma)
 
 
 def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
@@ -648,7 +656,8 @@ def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
     rows = []
     for i in sorted(last):
         o = run.out[last[i]]
-        row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m, "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
+        row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m,
+               "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
                "roll_deg": math.degrees(o[3]), "heading_deg": wrap_360(math.degrees(o[5])),
                "north_m": o[0], "east_m": o[1], "speed_mps": o[6]}
         for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "density_kgm3", "temperature_c",

@@ -62,7 +62,8 @@ def locate(ctx: hc.Context, res: hc.Residuals, run: hc.Run | None = None, bands:
         for p in ("dive", "climb", "surface"):
             k = ph == p
             if k.sum() >= 3:
-                entry["by_phase"][p] = {"rmse": float(np.sqrt(np.mean(v[k] ** 2))), "mean": float(np.mean(v[k]))}
+                entry["by_phase"][p] = {"rmse": float(np.sqrt(np.mean(v[k] ** 2))),
+                                        "mean": float(np.mean(v[k]))}
         d = depth[rows]
         for a, b in zip(edges[:-1], edges[1:]):
             k = (d >= a) & (d < b + (1e-9 if b == edges[-1] else 0.0))

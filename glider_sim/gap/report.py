@@ -10,10 +10,12 @@ import yaml
 
 from . import hindcast as hc
 
-PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before", "gap_after",
-               "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before", "diverged_fraction_after", "noise_floor", "units", "calibration", "updated_vehicle",
-               "verdict", "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable", "unmeasured_inputs", "segments",
-               "model_evaluations", "simulated_s", "seconds", "locate_before", "locate_after")
+PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before",
+               "gap_after", "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before",
+               "diverged_fraction_after", "noise_floor", "units", "calibration", "updated_vehicle", "verdict",
+               "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable",
+               "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds",
+               "locate_before", "locate_after")
 
 
 def _clean(obj):
@@ -69,10 +71,11 @@ def _markdown(r: dict, plots: list, title: str) -> str:
           f"- source: `{m.source}` ({m.meta.get('source', '')})",
           f"- {len(m.t)} rows at {m.dt:.3g} s, {(m.t[-1] - m.t[0]) / 3600:.2f} h; GPS fixes: {len(m.fix_t)}",
           "- segments: " + ", ".join(f"{k} {v}" for k, v in r["segments"].items()),
-          f"- hindcast windows: {len(ctx.windows.starts)} (≤ {hc.WINDOW_S:.0f} s, re-initialised from the measured "
-          f"depth and heading; dynamic channels use steady rows only)",
+          f"- hindcast windows: {len(ctx.windows.starts)} (≤ {hc.WINDOW_S:.0f} s, re-initialised from the "
+          f"measured depth and heading; dynamic channels use steady rows only)",
           "- channels measured: " + ", ".join(c for c in ("depth_m", "pitch_deg", "roll_deg", "heading_deg",
-                                                          "pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm",
+                                                          "pump_cc", "battery_mm", "wingtip_deg",
+                                                          "roll_mass_mm",
                                                           "density_kgm3", "temperature_c", "speed_mps",
                                                           "altitude_m") if m.has(c)),
           ""]
@@ -92,7 +95,8 @@ def _markdown(r: dict, plots: list, title: str) -> str:
             ex = ", ".join(f"{c} {100 * v:.0f}%" for c, v in n["evidence"]["explained_fraction"].items())
             L.append(f"| `{n['name']}` | {ps} | {n['evidence']['delta_ic']:.1f} | {ex} |")
             for a in n["equivalent_alternatives"]:
-                L.append(f"| ↳ equivalent: `{a['name']}` | {a['params']} | {a['delta_ic']:.1f} | not separable on this data |")
+                L.append(f"| ↳ equivalent: `{a['name']}` | {a['params']} | {a['delta_ic']:.1f} | "
+                         "not separable on this data |")
         L.append("")
     else:
         L += ["None.", ""]
@@ -106,9 +110,11 @@ def _markdown(r: dict, plots: list, title: str) -> str:
               f"**{100 * r['gap_shrink']:.0f}%**.", ""]
     if r["diverged_fraction_before"] or r["diverged_fraction_after"]:
         L += [f"Hindcast rows lost to a diverging model (window abandoned, RMSE over the rest): before "
-              f"{100 * r['diverged_fraction_before']:.0f}%, after {100 * r['diverged_fraction_after']:.0f}%.", ""]
+              f"{100 * r['diverged_fraction_before']:.0f}%, after {100 * r['diverged_fraction_after']:.0f}%.",
+              ""]
     if r.get("rmse_after_calibration"):
-        L += ["RMSE after calibration only: " + ", ".join(f"{c} {_fmt(v)}" for c, v in r["rmse_after_calibration"].items()), ""]
+        after_cal = ", ".join(f"{c} {_fmt(v)}" for c, v in r["rmse_after_calibration"].items())
+        L += ["RMSE after calibration only: " + after_cal, ""]
     L += ["## Where the model and the data disagree (before)", "",
           "Depth and heading are analysed as rates (per minute). Correlations are Pearson's r.", ""]
     L += _locate_table(r["locate_before"])
@@ -123,12 +129,14 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     if r["ambiguous"]:
         L += ["## Ambiguity", ""]
         for a in r["ambiguous"]:
-            L.append(f"- `{a['chosen']}` and {', '.join(f'`{e}`' for e in a['equivalent'])} explain the data about "
+            equivalent = ", ".join(f"`{e}`" for e in a["equivalent"])
+            L.append(f"- `{a['chosen']}` and {equivalent} explain the data about "
                      f"equally well (ΔIC {a['delta_ic']}); the data do not separate them.")
         L.append("")
     if r["unmeasured_inputs"]:
         L += ["## Inputs not measured", "", "Held at neutral (0) in the hindcast: " +
-              ", ".join(f"`{c}`" for c in r["unmeasured_inputs"]) + ". A gap they cause may be mistaken for an effect.", ""]
+              ", ".join(f"`{c}`" for c in r["unmeasured_inputs"]) +
+              ". A gap they cause may be mistaken for an effect.", ""]
     if r["not_testable"]:
         L += ["## Effects this dataset cannot show", ""]
         L += [f"- `{k}`: {v}" for k, v in r["not_testable"].items()]
@@ -136,8 +144,8 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     L += ["## Search log", "", "ΔIC of the best candidates in each greedy round (negative = better).", ""]
     for i, rnd in enumerate(r["search_log"], 1):
         top = sorted(rnd, key=lambda t: t["delta_ic"])[:5]
-        L.append(f"- round {i}: " + "; ".join(f"`{t['name']}` {t['delta_ic']:.1f}{' ✓' if t['passes'] else ''}"
-                                               for t in top))
+        ranked = (f"`{t['name']}` {t['delta_ic']:.1f}" + (" ✓" if t["passes"] else "") for t in top)
+        L.append(f"- round {i}: " + "; ".join(ranked))
     L += ["", f"{r['model_evaluations']} model evaluations ({r['simulated_s'] / 3600:.1f} h simulated) "
               f"in {r['seconds']:.1f} s.", ""]
     if plots:
@@ -155,8 +163,10 @@ def _locate_table(loc: dict) -> list:
         unit = e.get("unit", "")
         ph = ", ".join(f"{p} {_fmt(v['rmse'])} (mean {_fmt(v['mean'])})" for p, v in e["by_phase"].items())
         dp = ", ".join(f"{b}: {_fmt(v['mean'])}" for b, v in e["by_depth"].items())
-        co = ", ".join(f"{k} {v:+.2f}" for k, v in sorted(e["correlation"].items(), key=lambda kv: -abs(kv[1])))
-        L.append(f"- **{c}{' rate ' + unit if unit else ''}**: RMSE {_fmt(e['rmse'])}, mean {_fmt(e['mean'])}; "
+        co = ", ".join(f"{k} {v:+.2f}"
+                       for k, v in sorted(e["correlation"].items(), key=lambda kv: -abs(kv[1])))
+        name = c + (" rate " + unit if unit else "")
+        L.append(f"- **{name}**: RMSE {_fmt(e['rmse'])}, mean {_fmt(e['mean'])}; "
                  f"by phase: {ph}; mean by depth: {dp}; correlation: {co}")
     return L + [""]
 
@@ -175,7 +185,8 @@ def _plots(r: dict, out: Path) -> list:
     th = (m.t - m.t[0]) / 3600.0
     for ax, (col, label) in zip(axes[:, 0], series):
         ax.plot(th, m.col(col), ".", ms=1.5, color="0.4", label="measured")
-        for key, color, name in (("_table_before", "tab:red", "model before"), ("_table_after", "tab:blue", "model after")):
+        for key, color, name in (("_table_before", "tab:red", "model before"),
+                                 ("_table_after", "tab:blue", "model after")):
             tab = r.get(key)
             if tab:
                 tt = (np.array([row["time_s"] for row in tab]) - m.t[0]) / 3600.0
@@ -193,11 +204,13 @@ def _plots(r: dict, out: Path) -> list:
     fig.savefig(out / "hindcast.png", dpi=80)
     plt.close(fig)
     names.append("hindcast.png")
-    chans = [c for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth") if c in r["_res_before"].values]
+    chans = [c for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth")
+             if c in r["_res_before"].values]
     if chans:
         fig, axes = plt.subplots(len(chans), 2, figsize=(10, 2.0 * len(chans)), squeeze=False)
         for i, c in enumerate(chans):
-            for res, color, name in ((r["_res_before"], "tab:red", "before"), (r["_res_after"], "tab:blue", "after")):
+            for res, color, name in ((r["_res_before"], "tab:red", "before"),
+                                     (r["_res_after"], "tab:blue", "after")):
                 if c not in res.values:
                     continue
                 rows, v = res.rows[c], res.values[c]

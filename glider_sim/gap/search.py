@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.stats import median_abs_deviation
 
 from .. import dynamics as dyn
 from ..config import ConfigError
@@ -100,7 +101,8 @@ def parse_calibrate(text: str | None) -> tuple:
         elif name in CALIBRATION:
             names.append(name)
         else:
-            raise ConfigError("--calibrate", name, f"unknown parameter (known: auto, {', '.join(CALIBRATION)})")
+            raise ConfigError("--calibrate", name,
+                              f"unknown parameter (known: auto, {', '.join(CALIBRATION)})")
     return tuple(dict.fromkeys(names))
 
 
@@ -142,8 +144,9 @@ class Evaluator:
         finite = [bool(np.all(np.isfinite(self.full.out[sl]))) for sl in self.full.window_slices()]
         # windows the reference model cannot fly (diverged) are left out of the fits
         flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i]]
-        self.dropped_windows = sum(1 for i, p in enumerate(w.phase) if p in ("dive", "climb") and not finite[i])
-        ref = hc.residuals(ctx, self.full, spec, 0.0)       # surface channel: from the full run (see residuals)
+        self.dropped_windows = sum(1 for i, p in enumerate(w.phase)
+                                   if p in ("dive", "climb") and not finite[i])
+        ref = hc.residuals(ctx, self.full, spec, 0.0)    # surface channel: from the full run (see residuals)
         self._surface = (ref.values.get("surface_depth"), ref.rows.get("surface_depth"),
                          ref.model.get("surface_depth"), spec.depth_offset_m)
         dur = np.array([(w.lengths[i] - 1) * ctx.m.dt for i in flying])
@@ -180,7 +183,8 @@ class Evaluator:
         if v is not None and len(v):
             # the floating depth comes from the reference run, with this spec's pressure-sensor zero
             d = spec.depth_offset_m - off
-            res.values["surface_depth"], res.rows["surface_depth"], res.model["surface_depth"] = v + d, rows, model + d
+            res.values["surface_depth"], res.model["surface_depth"] = v + d, model + d
+            res.rows["surface_depth"] = rows
         return res
 
 
@@ -204,7 +208,8 @@ def high_frequency_rms(ctx: hc.Context, res: hc.Residuals) -> dict:
 
 def noise_floor(ctx: hc.Context, res: hc.Residuals | None = None, basis=None) -> dict:
     """Per-channel floor: the largest of the measurement noise (robust second-difference estimate,
-    σ = 1.4826·MAD(Δ²x)/√6), the high-frequency part of the nominal residual (high_frequency_rms)
+    σ = MAD(Δ²x)/Φ⁻¹(3/4)/√6, scipy.stats.median_abs_deviation), the high-frequency part of the
+    nominal residual (high_frequency_rms)
     and the hindcast resolution RESOLUTION."""
     m = ctx.m
 
@@ -213,7 +218,7 @@ def noise_floor(ctx: hc.Context, res: hc.Residuals | None = None, basis=None) ->
         d2 = d2[np.isfinite(d2)]
         if len(d2) < 5:
             return 0.0
-        return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
+        return float(median_abs_deviation(d2, scale="normal")) / math.sqrt(6.0)
     under = ctx.settled & (ctx.depth_ref > ctx.surf_zone)
     est = {"depth": math.sqrt(2.0) * sd2(np.where(under, m.col("depth_m"), np.nan)),
            "pitch": sd2(np.where(under, m.col("pitch_deg"), np.nan)),
@@ -259,6 +264,32 @@ class Fit:
     vec: np.ndarray = None
 
 
+def split(cands: list, x, make) -> dict:
+    """Merge make(candidate, its slice of x) over the candidates (x holds their parameters in order)."""
+    out, i = {}, 0
+    for c in cands:
+        out.update(make(c, x[i:i + len(c.params)]))
+        i += len(c.params)
+    return out
+
+
+def standard_errors(jac: np.ndarray, fun: np.ndarray, n_eff_total: int) -> np.ndarray:
+    """(JᵀJ)⁻¹ s² with s² the weighted residual over the effective sample size; through the SVD,
+    var_j = Σ_i V_ji² / s_i² · s², so an unresolved direction (s_i ≈ 0) gets an infinite error, not zero."""
+    k = jac.shape[1]
+    s2 = float(np.sum(fun ** 2)) / max(n_eff_total - k, 1)
+    try:
+        _, sv, Vt = np.linalg.svd(jac, full_matrices=False)
+    except np.linalg.LinAlgError:
+        return np.full(k, np.inf)
+    resolved = sv > 1e-9 * max(sv.max(), 1e-300)
+    inv = np.full(len(sv), np.inf)
+    inv[resolved] = 1.0 / sv[resolved] ** 2
+    load = Vt.T ** 2
+    with np.errstate(invalid="ignore"):
+        return np.sqrt(np.sum(np.where(load > 1e-12, load * inv, 0.0), axis=1) * s2)
+
+
 class Search:
     """The greedy effect search on one dataset."""
 
@@ -299,7 +330,8 @@ class Search:
         return {c: max(rms[c] ** 2 - self.floors[c] ** 2, 0.0) for c in self.channels}
 
     def fit(self, fixed_effects: dict, cands: list, x0=None, weights=None, quick: bool = False) -> Fit:
-        """Fit the parameters of `cands` (a list of Candidates) jointly, `fixed_effects` held."""
+        """Fit the parameters of `cands` (a list of Candidates) jointly, `fixed_effects` held, starting
+        from their priors (or x0). `quick`: a short screening run without reweighting."""
         x0 = np.array(np.concatenate([c.prior(self.ev.ctx.m) for c in cands]) if x0 is None else x0, float)
         scale = np.concatenate([c.scale for c in cands])
         lo = np.concatenate([c.lower for c in cands])
@@ -308,72 +340,45 @@ class Search:
         w = weights or self.weights(self.ev.residuals(fixed_effects))
 
         def effects_of(x):
-            eff = dict(fixed_effects)
-            i = 0
-            for c in cands:
-                eff.update(c.effects(x[i:i + len(c.params)]))
-                i += len(c.params)
-            return eff
-
-        def fun(z):                     # scaled variables: z = x / scale
-            return self.vector(self.ev.residuals(effects_of(z * scale)), w)
-        z = x0 / scale
+            return {**fixed_effects, **split(cands, x, lambda c, v: c.effects(v))}
         self.ev.smooth_wingtip = any(c.discrete for c in cands)
-        passes, nfev = (1, 5) if quick else (IRLS_PASSES, 30)
-        change = 0.0
         try:
-            for _ in range(passes):    # iteratively reweighted: weights at the solution (profile likelihood)
-                sol = least_squares(fun, z, bounds=(lo / scale, hi / scale), diff_step=1e-2, max_nfev=nfev,
-                                    xtol=1e-4, ftol=1e-6)
-                if quick:
-                    break
-                w_new = self.weights(self.ev.residuals(effects_of(sol.x * scale)))
-                change = max(abs(math.log(w_new[c] / w[c])) for c in w)
-                z, w = sol.x, w_new
-                if change < 0.2:
-                    break
-            sol = least_squares(fun, z, bounds=(lo / scale, hi / scale), diff_step=1e-2, max_nfev=30,
-                                xtol=1e-4, ftol=1e-6) if change >= 0.2 else sol
+            sol, w = self._least_squares(effects_of, x0 / scale, (lo / scale, hi / scale), scale, w, quick)
         except (ValueError, FloatingPointError):
-            self.ev.smooth_wingtip = False
             return Fit(",".join(c.name for c in cands), {}, {}, math.inf, {}, 0, x0, ok=False)
-        self.ev.smooth_wingtip = False
-        sol.x = sol.x * scale
-        sol.jac = sol.jac / scale
-        grid_se = None
+        finally:
+            self.ev.smooth_wingtip = False
+        x, jac = sol.x * scale, sol.jac / scale
+        se = standard_errors(jac, sol.fun, sum(self.n_eff.values()))
         if len(cands) == 1 and cands[0].discrete and not quick:
-            sol.x = self._grid_refine(fixed_effects, cands[0], sol.x, w, effects_of)
-            grid_se = self.grid_width / math.sqrt(12.0)       # uniform over the staircase step
-        res = self.ev.residuals(effects_of(sol.x))
+            x = self._grid_refine(fixed_effects, cands[0], x, w, effects_of)
+            se = np.array([self.grid_width / math.sqrt(12.0)])       # uniform over the staircase step
+        res = self.ev.residuals(effects_of(x))
         rss = self.rss(res)
-        k = len(sol.x)
-        ic = info_criterion(rss, self.n_eff, self.n_rows, k)
-        # stderr: (JᵀJ)⁻¹ s², s² from the weighted residual over the effective sample size
-        J = sol.jac
-        n_eff_total = sum(self.n_eff.values())
-        s2 = float(np.sum(sol.fun ** 2)) / max(n_eff_total - k, 1)
-        try:
-            # var = Σ_i V_ji² / s_i² · s²: an unresolved direction (s_i ≈ 0) gets an infinite error, not zero
-            _, sv, Vt = np.linalg.svd(J, full_matrices=False)
-            resolved = sv > 1e-9 * max(sv.max(), 1e-300)
-            inv = np.full(len(sv), np.inf)
-            inv[resolved] = 1.0 / sv[resolved] ** 2
-            load = Vt.T ** 2
-            with np.errstate(invalid="ignore"):
-                se = np.sqrt(np.sum(np.where(load > 1e-12, load * inv, 0.0), axis=1) * s2)
-        except np.linalg.LinAlgError:
-            se = np.full(k, np.inf)
-        if grid_se is not None:
-            se = np.array([grid_se])
-        params, stderr = {}, {}
-        i = 0
-        for c in cands:
-            params.update(c.effects(sol.x[i:i + len(c.params)]))
-            stderr[c.name] = {p: float(v) for p, v in zip(c.params, se[i:i + len(c.params)])}
-            i += len(c.params)
-        fit = Fit(",".join(c.name for c in cands), params, stderr, ic, rss, int(sol.nfev), sol.x)
+        params = split(cands, x, lambda c, v: c.effects(v))
+        stderr = split(cands, se, lambda c, v: {c.name: {p: float(e) for p, e in zip(c.params, v)}})
+        fit = Fit(",".join(c.name for c in cands), params, stderr,
+                  info_criterion(rss, self.n_eff, self.n_rows, len(x)),
+                  rss, int(sol.nfev), x)
         fit.vec = self.normalised(res)
         return fit
+
+    def _least_squares(self, effects_of, z, bounds, scale, w, quick):
+        """scipy least_squares on the scaled variables z = x / scale, iteratively reweighted with the
+        channel weights at the solution (profile likelihood) until they change by less than 20 %."""
+        def fun(z):
+            return self.vector(self.ev.residuals(effects_of(z * scale)), w)
+        options = {"bounds": bounds, "diff_step": 1e-2, "xtol": 1e-4, "ftol": 1e-6}
+        if quick:
+            return least_squares(fun, z, max_nfev=5, **options), w
+        for _ in range(IRLS_PASSES):
+            sol = least_squares(fun, z, max_nfev=30, **options)
+            w_new = self.weights(self.ev.residuals(effects_of(sol.x * scale)))
+            change = max(abs(math.log(w_new[c] / w[c])) for c in w)
+            z, w = sol.x, w_new
+            if change < 0.2:
+                return sol, w
+        return least_squares(fun, z, max_nfev=30, **options), w
 
     def normalised(self, res: hc.Residuals) -> np.ndarray:
         """Residuals in floor units, channels concatenated (for comparing what two fits explain)."""
@@ -399,7 +404,8 @@ class Search:
 
         def cost(j):
             if j not in costs:
-                costs[j] = float(np.sum(self.vector(self.ev.residuals(effects_of(np.array([mids[j]]))), w) ** 2))
+                res = self.ev.residuals(effects_of(np.array([mids[j]])))
+                costs[j] = float(np.sum(self.vector(res, w) ** 2))
             return costs[j]
         stride = max(1, len(groups) // 40)                  # ~40 coarse steps, then every step within ±10 %
         j0 = min(range(0, len(groups), stride), key=cost)
@@ -427,7 +433,8 @@ def observable(ctx: hc.Context, ev: Evaluator) -> dict:
         if c.name == "hull_compressibility" and span < 20.0:
             reason = f"depth range {span:.0f} m < 20 m"
         elif c.name == "thermal_expansion" and t_span < 1.0:
-            reason = "no temperature variation measured" if not m.has("temperature_c") else f"temperature range {t_span:.1f} °C < 1 °C"
+            reason = ("no temperature variation measured" if not m.has("temperature_c")
+                      else f"temperature range {t_span:.1f} °C < 1 °C")
         elif c.name in ("ocean_current", "compass_bias") and pairs < 3:
             reason = f"{pairs} GPS fix pairs (< 3)"
         elif c.name == "cg_lateral_offset" and not m.has("roll_deg"):
@@ -464,25 +471,27 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
         out = {}
         for name, v in zip(names, x):
             idx, _, mode = CALIBRATION[name]
-            out[idx] = P0[idx] * math.exp(v) if mode == "factor" else P0[idx] + (v * 1e-6 if mode == "volume" else v)
+            out[idx] = (P0[idx] * math.exp(v) if mode == "factor"
+                        else P0[idx] + (v * 1e-6 if mode == "volume" else v))
         return out
 
     def fun(x):
         ev.overrides = overrides(x)
         return search.vector(ev.residuals({}), w)
-    scale = np.array([0.2 if CALIBRATION[n][2] == "factor" else (50.0 if CALIBRATION[n][2] == "volume" else 0.1)
-                      for n in names])
+    modes = [CALIBRATION[n][2] for n in names]
+    scale = np.array([0.2 if mode == "factor" else (50.0 if mode == "volume" else 0.1) for mode in modes])
     x0 = np.zeros(len(names))
     rho = ctx.m.col("density_kgm3")
     if "neutral_volume_m3" in names and np.any(np.isfinite(rho)):
         # start from the vehicle re-ballasted for the measured water: V0 = m / median(ρ)
-        x0[names.index("neutral_volume_m3")] = (ctx.vehicle.total_mass / float(np.nanmedian(rho)) - P0[dyn.Param.V0]) * 1e6
+        v0 = ctx.vehicle.total_mass / float(np.nanmedian(rho))
+        x0[names.index("neutral_volume_m3")] = (v0 - P0[dyn.Param.V0]) * 1e6
     # bounds: factors within ×/÷ 4, the neutral volume within ±3 L, moment offsets within ±2 (N m s²/m²)
-    lim = np.array([math.log(4.0) if CALIBRATION[n][2] == "factor" else (3000.0 if CALIBRATION[n][2] == "volume"
-                    else 2.0) for n in names])
+    lim = np.array([math.log(4.0) if mode == "factor" else (3000.0 if mode == "volume" else 2.0)
+                    for mode in modes])
     x0 = np.clip(x0, -0.99 * lim, 0.99 * lim)
-    sol = least_squares(lambda z: fun(z * scale), x0 / scale, bounds=(-lim / scale, lim / scale), diff_step=1e-2,
-                        max_nfev=40, xtol=1e-4, ftol=1e-6)
+    sol = least_squares(lambda z: fun(z * scale), x0 / scale, bounds=(-lim / scale, lim / scale),
+                        diff_step=1e-2, max_nfev=40, xtol=1e-4, ftol=1e-6)
     ev.overrides = overrides(sol.x * scale)
     ev.reference(())
     return {name: float(ev.overrides[CALIBRATION[name][0]]) for name in names}
