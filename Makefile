@@ -44,6 +44,7 @@ install: venv
 	$(VPIP) install --no-deps --no-build-isolation -q .
 
 test: install
+	$(VENV)/bin/ruff check .
 	$(RUN_ENV) $(VPY) -m pytest -q test
 
 demo: install

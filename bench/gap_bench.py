@@ -12,11 +12,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from glider_sim.gap import report                           # noqa: E402
-from glider_sim.gap.synthetic import generate               # noqa: E402
-from glider_sim.gap.workflow import run_gap                 # noqa: E402
-from glider_sim.measured import write_table                 # noqa: E402
-from glider_sim.vehicle import config_path, load_vehicle    # noqa: E402
+from glider_sim.gap import report  # noqa: E402
+from glider_sim.gap.synthetic import generate  # noqa: E402
+from glider_sim.gap.workflow import run_gap  # noqa: E402
+from glider_sim.measured import write_table  # noqa: E402
+from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 HIDDEN = {"hull_compressibility": {"epsilon_per_pa": 2.0e-11}}
 

@@ -25,8 +25,11 @@ class FlightModel:
     def __init__(self, k_d0: float, k_d: float, k_l: float):
         from scipy.optimize import brentq
         self.pitch = np.radians(np.linspace(2.0, 85.0, 167))
-        residual = lambda a, th: math.tan(th + a) * k_l * a - (k_d0 + k_d * a * a)
-        self.aoa = np.array([brentq(residual, 1e-6, math.pi / 2 - th - 1e-6, args=(th,)) for th in self.pitch])
+
+        def residual(a, th):
+            return math.tan(th + a) * k_l * a - (k_d0 + k_d * a * a)
+        self.aoa = np.array([brentq(residual, 1e-6, math.pi / 2 - th - 1e-6, args=(th,))
+                             for th in self.pitch])
 
     def path_angle(self, pitch_rad: float) -> float:
         th = abs(pitch_rad)

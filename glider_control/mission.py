@@ -21,7 +21,6 @@ from .guidance import DeadReckoner, FlightModel, course_to
 from .pid import Pid
 
 
-
 class State(StrEnum):
     """The mission states; the value is the name logged and published on /glider/mission/state."""
     IDLE = "IDLE"
@@ -133,11 +132,13 @@ class MissionController:
     def request_change(self, name: str, value: float) -> None:
         """Queue a mission change; it takes effect at the next surfacing, between cycles."""
         if name not in CHANGEABLE:
-            raise ValueError(f"mission parameter '{name}' cannot be changed (changeable: {', '.join(sorted(CHANGEABLE))})")
+            raise ValueError(f"mission parameter '{name}' cannot be changed "
+                             f"(changeable: {', '.join(sorted(CHANGEABLE))})")
         value = float(value)
         if not math.isfinite(value):
             raise ValueError(f"mission parameter '{name}' must be finite, got {value}")
-        bad = {"circle_radius_m": value <= 0, "sleep_s": value < 0, "cycles": value < 1 or value != int(value),
+        bad = {"circle_radius_m": value <= 0, "sleep_s": value < 0,
+               "cycles": value < 1 or value != int(value),
                "max_depth_m": not 0 < value <= self.vehicle_max_depth_m, "seabed_depth_m": value <= 0,
                "circle_lat_deg": abs(value) >= 89, "circle_lon_deg": abs(value) > 360}[name]
         if bad:
@@ -177,12 +178,14 @@ class MissionController:
             if math.isfinite(self.depth) and dt > 0:
                 rate = (obs.depth_m - self.depth) / dt
                 a = min(1.0, dt / RATE_TAU_S)
-                self.depth_rate = rate if not math.isfinite(self.depth_rate) else self.depth_rate + a * (rate - self.depth_rate)
+                self.depth_rate = (rate if not math.isfinite(self.depth_rate)
+                                   else self.depth_rate + a * (rate - self.depth_rate))
             self.depth = obs.depth_m
             self.last_good["depth"] = obs.t
         if math.isfinite(obs.pitch_rad) and math.isfinite(obs.roll_rad) and math.isfinite(obs.heading_rad):
             self.last_good["attitude"] = obs.t
-        resting = self.state in (State.SLEEP, State.IDLE) or (self.state == State.ASCEND and not self._lifted())
+        resting = (self.state in (State.SLEEP, State.IDLE)
+                   or (self.state == State.ASCEND and not self._lifted()))
         if self.state in FLYING and math.isfinite(obs.pitch_rad) and math.isfinite(self.depth_rate):
             self.speed_h = self.flight.horizontal_speed(self.depth_rate, obs.pitch_rad)
         elif self.state not in FLYING:
@@ -217,7 +220,8 @@ class MissionController:
         self.roll_pid.reset(0.0)
         self._set(pump=leg.pump_cc, battery=leg.battery_mm, roll=0.0)
 
-    def _set(self, pump: float | None = None, battery: float | None = None, roll: float | None = None) -> None:
+    def _set(self, pump: float | None = None, battery: float | None = None,
+             roll: float | None = None) -> None:
         for name, value in (("pump", pump), ("battery", battery), (self.cfg.roll_actuator, roll)):
             if value is None or name not in self.fitted:
                 continue
@@ -278,7 +282,8 @@ class MissionController:
             self.drop_released = True
             self.outbox["drop_weight"] = self.cfg.drop_weight_kg
             self._log("drop weight released")
-        at_surface = (math.isfinite(self.depth) and self.depth < self.cfg.surface_depth_m) or obs.fix is not None
+        at_surface = ((math.isfinite(self.depth) and self.depth < self.cfg.surface_depth_m)
+                      or obs.fix is not None)
         if at_surface and not self.done:
             self.done = True
             self._log(f"at the surface: {self.reason}")
@@ -314,10 +319,11 @@ class MissionController:
         """Pitch through the battery; heading (outer) → roll set point → roll actuator (inner)."""
         cfg = self.cfg
         leg = cfg.dive if leg_sign < 0 else cfg.climb
-        if not (math.isfinite(obs.pitch_rad) and math.isfinite(obs.roll_rad) and math.isfinite(obs.heading_rad)):
+        if not all(math.isfinite(a) for a in (obs.pitch_rad, obs.roll_rad, obs.heading_rad)):
             return
         # pitch: battery forward pitches the nose down, so the loop runs on the negated error
-        self._set(battery=self.pitch_pid.update(-leg.pitch_deg, -math.degrees(obs.pitch_rad), dt, leg.battery_mm))
+        self._set(battery=self.pitch_pid.update(-leg.pitch_deg, -math.degrees(obs.pitch_rad), dt,
+                                                leg.battery_mm))
         self._steer(obs, dt, cfg.turn_sign_dive if leg_sign < 0 else cfg.turn_sign_climb)
 
     def _steer(self, obs: Observation, dt: float, turn: float) -> None:
@@ -327,7 +333,8 @@ class MissionController:
             return
         if math.isfinite(cfg.course_deg):
             self.heading_sp = math.radians(cfg.course_deg)
-        elif math.hypot(self.dr.north_m, self.dr.east_m) > cfg.capture_radius_m or not math.isfinite(self.heading_sp):
+        elif (math.hypot(self.dr.north_m, self.dr.east_m) > cfg.capture_radius_m
+              or not math.isfinite(self.heading_sp)):
             self.heading_sp = course_to(self.dr.north_m, self.dr.east_m, 0.0, 0.0, self.dr.current_north_mps,
                                         self.dr.current_east_mps, self.speed_h)
         error_deg = math.degrees(wrap_pi(self.heading_sp - obs.heading_rad))
@@ -414,7 +421,8 @@ class MissionController:
         # Fig. 36: the ramp to neutral takes ramp_s; at the brake trim the descent rate falls about
         # linearly with the net buoyancy, so the vehicle sinks ½·w_brake·ramp_s before it is neutral
         margin = 0.5 * ramp_s * max(rate, 0.0) * cfg.brake_trim_rate_ratio
-        near_bottom = cfg.brake_altitude_m > 0 and math.isfinite(obs.altitude_m) and obs.altitude_m < cfg.brake_altitude_m
+        near_bottom = (cfg.brake_altitude_m > 0 and math.isfinite(obs.altitude_m)
+                       and obs.altitude_m < cfg.brake_altitude_m)
         if rate > 0 and (self.depth >= cfg.seabed_depth_m - margin or near_bottom):
             self._enter(State.BRAKE, note=f"margin {margin:.0f} m")
 
@@ -467,7 +475,8 @@ class MissionController:
 
     def diagnostics(self) -> dict[str, str]:
         values = {"state": self.state, "cycle": self.cycle, "reason": self.reason, "paused": self.paused,
-                  "sensors_powered": self.state != State.SLEEP, "heading_sp_deg": round(math.degrees(self.heading_sp), 2)
+                  "sensors_powered": self.state != State.SLEEP,
+                  "heading_sp_deg": round(math.degrees(self.heading_sp), 2)
                   if math.isfinite(self.heading_sp) else "nan", "roll_sp_deg": round(self.roll_sp, 3),
                   "dr_north_m": round(self.dr.north_m, 1), "dr_east_m": round(self.dr.east_m, 1),
                   "current_north_mps": round(self.dr.current_north_mps, 4),

@@ -29,7 +29,8 @@ class PidGains:
 
     @classmethod
     def from_config(cls, sec: Section) -> "PidGains":
-        sec.unknown_keys({"kp", "ki", "kd", "out_min", "out_max", "rate_limit", "deadband", "derivative_filter_s"})
+        sec.unknown_keys({"kp", "ki", "kd", "out_min", "out_max", "rate_limit", "deadband",
+                          "derivative_filter_s"})
         g = cls(sec.number("kp", min=0.0), sec.number("ki", 0.0, min=0.0), sec.number("kd", 0.0, min=0.0),
                 sec.number("out_min", -math.inf), sec.number("out_max", math.inf),
                 sec.number("rate_limit", math.inf, positive=True), sec.number("deadband", 0.0, min=0.0),
@@ -64,7 +65,8 @@ class Pid:
         saturated_high, saturated_low = unclamped > g.out_max, unclamped < g.out_min
         if not ((saturated_high and error > 0) or (saturated_low and error < 0)):
             self.integral += error * dt
-        target = min(max(feed_forward + g.kp * error + g.ki * self.integral - g.kd * rate, g.out_min), g.out_max)
+        target = min(max(feed_forward + g.kp * error + g.ki * self.integral - g.kd * rate, g.out_min),
+                     g.out_max)
         if self.command is not None:
             step = g.rate_limit * dt
             target = min(max(target, self.command - step), self.command + step)

@@ -95,14 +95,16 @@ def from_bag(bag: str | Path, cfg: MissionConfig, env) -> MissionTrack:
 
 def surfacings(track: MissionTrack, radius_m: float) -> list[dict]:
     """The first GPS fix after each arrival at the surface (the launch fix included)."""
-    arrivals = [t for t, s in track.transitions if s.split(":")[0] in ("PRE_DIVE", "SURFACE", "EMERGENCY_ASCENT")]
+    arrivals = [t for t,
+                s in track.transitions if s.split(":")[0] in ("PRE_DIVE", "SURFACE", "EMERGENCY_ASCENT")]
     out = []
     for i, t0 in enumerate(arrivals):
         t1 = arrivals[i + 1] if i + 1 < len(arrivals) else math.inf
         fix = next((f for f in track.fixes if t0 <= f[0] < t1), None)
         if fix is not None:
             d = math.hypot(fix[1], fix[2])
-            out.append({"t": fix[0], "north_m": fix[1], "east_m": fix[2], "distance_m": d, "inside": d <= radius_m})
+            out.append({"t": fix[0], "north_m": fix[1], "east_m": fix[2], "distance_m": d,
+                        "inside": d <= radius_m})
     return out
 
 
@@ -141,10 +143,12 @@ def plot(track: MissionTrack, cfg: MissionConfig, out_dir: str | Path) -> list[P
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(track.east_m, track.north_m, lw=0.8, color="tab:blue", label="track")
-    circle = plt.Circle((0, 0), cfg.circle_radius_m, fill=False, ls="--", color="tab:red", label="watch circle")
+    circle = plt.Circle((0, 0), cfg.circle_radius_m, fill=False, ls="--", color="tab:red",
+                        label="watch circle")
     ax.add_patch(circle)
     fixes = surfacings(track, cfg.circle_radius_m)
-    ax.plot([f["east_m"] for f in fixes], [f["north_m"] for f in fixes], "o", color="tab:orange", label="surfacing fixes")
+    ax.plot([f["east_m"] for f in fixes], [f["north_m"] for f in fixes], "o", color="tab:orange",
+            label="surfacing fixes")
     ax.set(xlabel="east [m]", ylabel="north [m]", title="Plan view", aspect="equal")
     ax.legend(fontsize=8)
     plan_png = out_dir / "plan_view.png"

@@ -36,7 +36,8 @@ def observe(sim: Simulator, sensors_lost: bool = False, leak: bool = False) -> O
     fix = (r["gps"]["lat_deg"], r["gps"]["lon_deg"]) if r["gps"] is not None else None
     nan = math.nan
     return Observation(t=sim.t, depth_m=nan if sensors_lost else r["depth_m"], pitch_rad=r["pitch_rad"],
-                       roll_rad=r["roll_rad"], heading_rad=r["heading_rad"], altitude_m=r["altitude_m"], fix=fix,
+                       roll_rad=r["roll_rad"], heading_rad=r["heading_rad"], altitude_m=r["altitude_m"],
+                       fix=fix,
                        actuators=sim.actuator_positions(), power_w=float(sim.power_w()), leak=leak)
 
 
@@ -113,8 +114,10 @@ class MissionRunner:
         return {"time_s": sim.t, "depth_m": st.depth_m, "north_m": st.north_m, "east_m": st.east_m,
                 "pitch_deg": math.degrees(st.pitch_rad), "roll_deg": math.degrees(st.roll_rad),
                 "heading_deg": math.degrees(st.heading_rad), "state": ctl.state,
-                "pump_cc": pos.get("pump"), "battery_mm": pos.get("battery"), "roll_mass_mm": pos.get("roll_mass"),
+                "pump_cc": pos.get("pump"), "battery_mm": pos.get("battery"),
+                "roll_mass_mm": pos.get("roll_mass"),
                 "wingtip_deg": pos.get("wingtip"), "antenna_out": antenna_out(sim),
-                "heading_sp_deg": math.degrees(ctl.heading_sp) % 360.0 if math.isfinite(ctl.heading_sp) else math.nan,
+                "heading_sp_deg": (math.degrees(ctl.heading_sp) % 360.0 if math.isfinite(ctl.heading_sp)
+                                   else math.nan),
                 "roll_sp_deg": ctl.roll_sp, "on_seabed": sim.on_seabed,
                 "dr_north_m": ctl.dr.north_m, "dr_east_m": ctl.dr.east_m}

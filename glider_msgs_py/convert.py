@@ -71,7 +71,8 @@ def quaternion_from_ned_euler(roll: float, pitch: float, heading: float) -> tupl
 
 
 def ned_euler_from_quaternion(q) -> tuple[float, float, float]:
-    """Inverse of quaternion_from_ned_euler; q is (x, y, z, w) or a geometry_msgs/Quaternion; heading in [0, 2π)."""
+    """Inverse of quaternion_from_ned_euler; q is (x, y, z, w) or a geometry_msgs/Quaternion;
+    heading in [0, 2π)."""
     return frames.euler_from_quaternion(*((q.x, q.y, q.z, q.w) if hasattr(q, "w") else q))
 
 
@@ -87,19 +88,22 @@ def _vec3(v) -> Vector3:
 # --- state --------------------------------------------------------------------------------------
 
 def odometry(state: VehicleState) -> Odometry:
-    """nav_msgs/Odometry: pose in map (ENU), twist in child base_link (FLU) per Odometry.msg; covariances 0 (truth)."""
+    """nav_msgs/Odometry: pose in map (ENU), twist in child base_link (FLU) per Odometry.msg;
+    covariances 0 (truth)."""
     msg = Odometry(header=_header(state.t, FRAME_MAP), child_frame_id=FRAME_BASE)
     p = msg.pose.pose.position
     p.x, p.y, p.z = ned_to_enu(state.north_m, state.east_m, state.depth_m)
     msg.pose.pose.orientation = _quat_msg(state.roll_rad, state.pitch_rad, state.heading_rad)
-    v_frd = state.rotation_body_to_ned().T @ np.array([state.vel_north_mps, state.vel_east_mps, state.vel_down_mps])
+    v_frd = state.rotation_body_to_ned().T @ np.array([state.vel_north_mps, state.vel_east_mps,
+                                                       state.vel_down_mps])
     msg.twist.twist.linear = _vec3(frd_to_flu(*v_frd))
     msg.twist.twist.angular = _vec3(frd_to_flu(state.p_radps, state.q_radps, state.r_radps))
     return msg
 
 
 def state_from_odometry(msg: Odometry) -> dict:
-    """Engine position/attitude (north_m, east_m, depth_m, roll_rad, pitch_rad, heading_rad) from an Odometry."""
+    """Engine position/attitude (north_m, east_m, depth_m, roll_rad, pitch_rad, heading_rad) from an
+    Odometry."""
     p = msg.pose.pose.position
     roll, pitch, heading = ned_euler_from_quaternion(msg.pose.pose.orientation)
     return {"north_m": p.y, "east_m": p.x, "depth_m": -p.z,
@@ -109,7 +113,8 @@ def state_from_odometry(msg: Odometry) -> dict:
 # --- sensors ------------------------------------------------------------------------------------
 
 def imu(reading: dict, t: float) -> Imu:
-    """sensor_msgs/Imu in base_link (FLU); covariances all 0 = 'known but unspecified' (Imu.msg; −1 = missing)."""
+    """sensor_msgs/Imu in base_link (FLU); covariances all 0 = 'known but unspecified' (Imu.msg;
+    −1 = missing)."""
     return Imu(header=_header(t, FRAME_BASE),
                orientation=_quat_msg(reading["roll_rad"], reading["pitch_rad"], reading["heading_rad"]),
                angular_velocity=_vec3(frd_to_flu(reading["p_radps"], reading["q_radps"], reading["r_radps"])),
@@ -146,7 +151,8 @@ def altimeter(altitude_m: float, t: float, max_range_m: float) -> Range:
 
 
 def navsatfix(gps: dict, t: float, horizontal_std_m: float | None = None) -> NavSatFix:
-    """sensor_msgs/NavSatFix at sea level; DIAGONAL_KNOWN σ² (m², ENU) on every axis if σ is given, else UNKNOWN."""
+    """sensor_msgs/NavSatFix at sea level; DIAGONAL_KNOWN σ² (m², ENU) on every axis if σ is given,
+    else UNKNOWN."""
     msg = NavSatFix(header=_header(t, FRAME_GPS),
                     status=NavSatStatus(status=NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS),
                     latitude=float(gps["lat_deg"]), longitude=float(gps["lon_deg"]), altitude=0.0,
@@ -197,7 +203,8 @@ def actuator_positions(msg: JointState) -> tuple[dict[str, float], dict[str, flo
 
 
 def power_status(actuator: str, power_w: float, energy_j: float, t: float) -> DiagnosticArray:
-    """diagnostic_msgs/DiagnosticArray with one OK status 'glider/<actuator>' carrying power_w and energy_j."""
+    """diagnostic_msgs/DiagnosticArray with one OK status 'glider/<actuator>' carrying power_w and
+    energy_j."""
     status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"glider/{actuator}", hardware_id=actuator,
                               message=f"{float(power_w):.3g} W",
                               values=[KeyValue(key="power_w", value=repr(float(power_w))),

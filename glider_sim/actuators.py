@@ -108,7 +108,8 @@ class LinearActuator(Actuator):
 
     def __post_init__(self) -> None:
         lo_key, hi_key = self.LIMITS
-        self.lo, self.hi, self.deadband = getattr(self, lo_key), getattr(self, hi_key), getattr(self, self.DEADBAND)
+        self.lo, self.hi = getattr(self, lo_key), getattr(self, hi_key)
+        self.deadband = getattr(self, self.DEADBAND)
         self.derive()
         self.reset(min(max(0.0, self.lo), self.hi))
 
@@ -279,7 +280,8 @@ class RollMass(LinearActuator):
 
 @dataclass(eq=False, slots=True)
 class WingtipStepper(Actuator):
-    """Deflectable wingtips on an open-loop miniature geared stepper, in deg, + = rolls to starboard (Zhou 2012 DWM).
+    """Deflectable wingtips on an open-loop miniature geared stepper, in deg, + = rolls to starboard
+    (Zhou 2012 DWM).
 
     Deflection is quantised to whole steps and rate-limited (Zhou 2012 §3.2 reconstruction).
     ``position`` is the controller's step count times step_deg; ``actual`` is the true deflection.
@@ -393,7 +395,8 @@ def parse_actuators(section: Section) -> dict[str, dict]:
     """The checked settings of the actuators present under the keys pump, battery, wingtip and roll_mass
     (all optional): {name: {setting: value}}."""
     section.unknown_keys(set(ACTUATOR_TYPES))
-    return {key: cls.read_settings(section.section(key)) for key, cls in ACTUATOR_TYPES.items() if section.has(key)}
+    return {key: cls.read_settings(section.section(key))
+            for key, cls in ACTUATOR_TYPES.items() if section.has(key)}
 
 
 def actuators_from_config(section: Section) -> dict:

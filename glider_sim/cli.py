@@ -13,7 +13,8 @@ def _steady(args) -> int:
     from .steady import solve_steady
     from .vehicle import load_vehicle
     vehicle = load_vehicle(args.vehicle)
-    battery = args.battery_mm if args.battery_mm is not None else vehicle.battery_mm_for_cg_shift(args.cg_shift_mm)
+    battery = (args.battery_mm if args.battery_mm is not None
+               else vehicle.battery_mm_for_cg_shift(args.cg_shift_mm))
     lateral = args.roll_mass_mm
     if vehicle.roll_mass is None and lateral:
         kwargs = {"battery_y_mm": lateral}        # no roll mass: the battery moves sideways (Tsukuyomi)
@@ -65,7 +66,8 @@ def summarize(runner, wall_s: float) -> str:
     for t, name, depth in runner.events:
         lines.append(f"{t / 3600:7.2f} {name:<8} {depth:9.1f}")
     rows = runner.rows
-    lines.append(f"landings: {int(sim.info[0])}, last touchdown descent rate {sim.touchdown_vertical_speed:.3f} m/s")
+    lines.append(f"landings: {int(sim.info[0])}, last touchdown descent rate "
+                 f"{sim.touchdown_vertical_speed:.3f} m/s")
     lines.append(f"max depth {max(r['depth_m'] for r in rows):.1f} m; final position "
                  f"north {rows[-1]['north_m']:.0f} m, east {rows[-1]['east_m']:.0f} m")
     fixes = sum(1 for r in rows if r.get("lat_deg") is not None)
@@ -107,7 +109,8 @@ def _mission(args) -> int:
     start = time.perf_counter()
     runner = MissionRunner(mission).run()
     wall = time.perf_counter() - start
-    print(f"{mission.scenario.vehicle.name}: {runner.sim.t / 3600:.2f} h simulated on the engine in {wall:.1f} s")
+    print(f"{mission.scenario.vehicle.name}: {runner.sim.t / 3600:.2f} h simulated on the engine "
+          f"in {wall:.1f} s")
     _mission_report(report.from_runner(runner), mission, args.out)
     return 0 if not runner.controller.reason else 1
 
@@ -118,6 +121,7 @@ def _demo(args) -> int:
 
     from glider_control import report
     from glider_control.config import load_mission
+
     from .launcher import launch, scenario_from_params
     from .vehicle import config_path
     if args.scenario:
@@ -167,7 +171,8 @@ def main(argv=None) -> int:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--battery-mm", type=float, help="battery offset from neutral, + = forward")
     g.add_argument("--cg-shift-mm", type=float, help="resulting whole-vehicle CG shift, + = forward")
-    p.add_argument("--roll-mass-mm", type=float, default=0.0, help="roll mass (or lateral battery) + = starboard")
+    p.add_argument("--roll-mass-mm", type=float, default=0.0,
+                   help="roll mass (or lateral battery) + = starboard")
     p.add_argument("--wingtip-deg", type=float, default=0.0, help="wingtip deflection, + rolls to starboard")
     p.add_argument("--density", type=float, default=None, help="water density (default: vehicle reference)")
     p.add_argument("--depth-m", type=float, default=50.0)
@@ -191,11 +196,13 @@ def main(argv=None) -> int:
     p.add_argument("bag")
     p.add_argument("--rate", type=float, default=1.0, help="playback rate; 0 = as fast as possible")
     p.set_defaults(func=_replay)
-    p = sub.add_parser("mission", help="run a mission (config/missions/*.yaml) on the engine: summary and plots")
+    p = sub.add_parser("mission",
+                       help="run a mission (config/missions/*.yaml) on the engine: summary and plots")
     p.add_argument("--config", required=True, help="mission YAML")
     p.add_argument("--out", default="mission_out", help="folder for the plots")
     p.set_defaults(func=_mission)
-    p = sub.add_parser("demo", help="run the default virtual mooring through the ROS 2 graph: bag, summary, plots")
+    p = sub.add_parser("demo",
+                       help="run the default virtual mooring through the ROS 2 graph: bag, summary, plots")
     p.add_argument("--out", default="demo_out", help="folder for the bag and the plots")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall-clock limit [s]")
     p.add_argument("--scenario", help="instead: run this actuator-schedule scenario on the engine")

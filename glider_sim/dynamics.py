@@ -131,7 +131,8 @@ def water_current(P, prof, dz, depth):
 def displaced_volume(P, pressure_pa, temp_c, pump_m3):
     """V0·(1 − ε p)·(1 + α (T − T_ref)) + ΔV_pump: hull compressibility and thermal expansion
     (effects library; Nakamura 2013 §I notes both are large at 3000 m) plus the buoyancy engine."""
-    return P[Param.V0] * (1.0 - P[Param.EPS] * pressure_pa) * (1.0 + P[Param.ALPHA_T] * (temp_c - P[Param.T_REF])) + pump_m3
+    thermal = 1.0 + P[Param.ALPHA_T] * (temp_c - P[Param.T_REF])
+    return P[Param.V0] * (1.0 - P[Param.EPS] * pressure_pa) * thermal + pump_m3
 
 
 @njit(cache=True)
@@ -192,8 +193,10 @@ def external_loads(t, x, u_in, P, prof, dz):
 
     # masses and buoyancy (Zhou 2012 eqs. 2.36, 2.39: m0 g R^T e3 and sum r_i x m_i g R^T e3)
     fm = np.empty(3)
-    fm[0] = P[Param.FM_X] + P[Param.MP] * (P[Param.RP_X] + u_in[Input.BATTERY_X_M]) + P[Param.MT] * P[Param.RT_X]
-    fm[1] = P[Param.FM_Y] + P[Param.MP] * (P[Param.RP_Y] + u_in[Input.BATTERY_Y_M]) + P[Param.MT] * (P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M])
+    fm[0] = (P[Param.FM_X] + P[Param.MP] * (P[Param.RP_X] + u_in[Input.BATTERY_X_M])
+             + P[Param.MT] * P[Param.RT_X])
+    fm[1] = (P[Param.FM_Y] + P[Param.MP] * (P[Param.RP_Y] + u_in[Input.BATTERY_Y_M])
+             + P[Param.MT] * (P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M]))
     fm[2] = P[Param.FM_Z] + P[Param.MP] * P[Param.RP_Z] + P[Param.MT] * P[Param.RT_Z]
     vol = displaced_volume(P, pres, env[PROF_TEMP], u_in[Input.PUMP_M3])
     emerged = emerged_slices(P, x[2], theta)
@@ -202,7 +205,7 @@ def external_loads(t, x, u_in, P, prof, dz):
     F = (P[Param.MASS] - rho * vol * sub) * g * k
     T = g * cross(fm, k)
     rpump = np.array([P[Param.RPUMP_X], P[Param.RPUMP_Y], P[Param.RPUMP_Z]])
-    T -= rho * g * u_in[Input.PUMP_M3] * cross(rpump, k)     # buoyancy of the pump displacement acts at the pump
+    T -= rho * g * u_in[Input.PUMP_M3] * cross(rpump, k)     # the pump's displacement acts at the pump
     if emerged_share > 0.0:
         # lost buoyancy of each emerged slice acts at that slice: restoring trim at the surface
         arm = 0.0
@@ -242,7 +245,7 @@ def external_loads(t, x, u_in, P, prof, dz):
             aR = min(max(alpha - delta, -stall), stall)
             dL_left = qS * P[Param.TIP_SLOPE] * (aL - a0)
             dL_right = qS * P[Param.TIP_SLOPE] * (aR - a0)
-            k_ind = P[Param.TIP_SLOPE] ** 2 / (math.pi * P[Param.TIP_AR])   # induced drag C_Di = C_L^2/(pi AR)
+            k_ind = P[Param.TIP_SLOPE] ** 2 / (math.pi * P[Param.TIP_AR])   # induced drag C_L^2/(pi AR)
             dD_left = qS * k_ind * (aL * aL - a0 * a0)
             dD_right = qS * k_ind * (aR * aR - a0 * a0)
             T[0] += P[Param.TIP_ARM] * (dL_left - dL_right) * ca
@@ -269,7 +272,8 @@ def external_loads(t, x, u_in, P, prof, dz):
 @njit(cache=True)
 def generalized_inertia(u_in, P):
     """6x6 I = [[M, C], [C^T, J]] with point masses at their current positions (Zhou eqs. 2.21-2.31)."""
-    rp = np.array([P[Param.RP_X] + u_in[Input.BATTERY_X_M], P[Param.RP_Y] + u_in[Input.BATTERY_Y_M], P[Param.RP_Z]])
+    rp = np.array([P[Param.RP_X] + u_in[Input.BATTERY_X_M], P[Param.RP_Y] + u_in[Input.BATTERY_Y_M],
+                   P[Param.RP_Z]])
     rt = np.array([P[Param.RT_X], P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M], P[Param.RT_Z]])
     fm = np.array([P[Param.FM_X], P[Param.FM_Y], P[Param.FM_Z]]) + P[Param.MP] * rp + P[Param.MT] * rt
     I6 = np.zeros((6, 6))
@@ -392,7 +396,8 @@ def _set_rest(x, P, prof, dz, seabed):
 @njit(cache=True)
 def lowest_point_depth(x, P):
     """Depth of the lowest point of a cylindrical hull of length L and diameter D."""
-    return x[2] + 0.5 * P[Param.HULL_L] * abs(math.sin(x[4])) + 0.5 * P[Param.HULL_D] * math.cos(x[4]) * math.cos(x[3])
+    return (x[2] + 0.5 * P[Param.HULL_L] * abs(math.sin(x[4]))
+            + 0.5 * P[Param.HULL_D] * math.cos(x[4]) * math.cos(x[3]))
 
 
 @njit(cache=True)
@@ -450,7 +455,8 @@ def stable_substep(x, u_in, P):
         # while the hull is piercing the surface its wave damping switches on within a substep,
         # faster than the frozen implicit part follows: treat those rates as explicit then
         if _emergence_changing(x, P):
-            lam = max(lam, P[Param.SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]), P[Param.SURF_HEAVE_DAMP] / I6[2, 2])
+            lam = max(lam, P[Param.SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]),
+                      P[Param.SURF_HEAVE_DAMP] / I6[2, 2])
     return 2.0 / lam if lam > 0.0 else np.inf
 
 

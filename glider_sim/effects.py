@@ -105,7 +105,8 @@ def _thermal_expansion(t: EffectTargets, alpha_per_k, t_ref_c):
 
 
 @effect("ocean_current", "analytic", {"speed_mps": 0.08},
-        east_mps=EffectParam(scale=0.05, bounds=(-2.0, 2.0)), north_mps=EffectParam(scale=0.05, bounds=(-2.0, 2.0)),
+        east_mps=EffectParam(scale=0.05, bounds=(-2.0, 2.0)),
+        north_mps=EffectParam(scale=0.05, bounds=(-2.0, 2.0)),
         shear_east_per_m=EffectParam(0.0), shear_north_per_m=EffectParam(0.0))
 def _ocean_current(t: EffectTargets, east_mps, north_mps, shear_east_per_m, shear_north_per_m):
     """Current over ground c(z) = c0 + s·z (z depth); forces act on the water-relative velocity
@@ -207,4 +208,5 @@ def resolve_effects(vehicle, effects: dict | None = None, overrides: dict | None
     return apply_effects(vehicle.effects if effects is None else effects, EffectTargets(P))
 
 
-__all__ = ["REGISTRY", "EffectParam", "EffectTargets", "parse_effects", "apply_effects", "resolve_effects", "ConfigError"]
+__all__ = ["REGISTRY", "EffectParam", "EffectTargets", "parse_effects", "apply_effects", "resolve_effects",
+           "ConfigError"]

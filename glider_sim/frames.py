@@ -83,7 +83,8 @@ def quaternion_from_euler(roll: float, pitch: float, heading: float) -> tuple[fl
     """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles: the ZYX rotation
     (yaw = π/2 − ψ, pitch = −θ, roll = φ)."""
     hr, hp, hy = 0.5 * roll, -0.5 * pitch, 0.5 * (0.5 * math.pi - heading)
-    cr, sr, cp, sp, cy, sy = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp), math.cos(hy), math.sin(hy)
+    cr, sr, cp, sp = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp)
+    cy, sy = math.cos(hy), math.sin(hy)
     return (sr * cp * cy - cr * sp * sy,
             cr * sp * cy + sr * cp * sy,
             cr * cp * sy - sr * sp * cy,

@@ -1,4 +1,4 @@
-"""The measured-data table (CSV) of shared/DESIGN.md: one row per time stamp, NaN = not measured."""
+"""The measured-data table (CSV, see `glider-sim simulate`): one row per time stamp, NaN = not measured."""
 from __future__ import annotations
 
 import csv

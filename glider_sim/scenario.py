@@ -66,7 +66,8 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     if vehicle is None:
         name = root.string("vehicle")
         candidate = Path(path).parent / name
-        vehicle = load_vehicle(candidate if candidate.exists() else config_path(f"vehicles/{Path(name).name}"))
+        path = candidate if candidate.exists() else config_path(f"vehicles/{Path(name).name}")
+        vehicle = load_vehicle(path)
     env_data = dict(data.get("environment") or {})
     env_data.setdefault("density", {"kind": "constant", "value_kgm3": vehicle.reference_density})
     env = Environment.from_config(Section(env_data, path, "environment"))
@@ -131,7 +132,8 @@ class Schedule:
     def update(self, t: float, depth: float, on_seabed: bool, antenna_out: bool) -> list[Step]:
         """Advance the hold timers and return the steps whose conditions are met now."""
         self.seabed_since = (self.seabed_since if self.seabed_since is not None else t) if on_seabed else None
-        self.surface_since = (self.surface_since if self.surface_since is not None else t) if antenna_out else None
+        self.surface_since = ((self.surface_since if self.surface_since is not None else t)
+                              if antenna_out else None)
         fired = []
         while not self.finished and self._met(self.waiting_for, t, depth):
             if self.index == len(self.queue):

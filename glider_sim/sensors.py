@@ -24,7 +24,8 @@ class Channel:
 
     @classmethod
     def from_config(cls, sec: Section, rng, prefix: str = "") -> "Channel":
-        return cls(rng, sec.number(prefix + "noise_std", 0.0, min=0.0), sec.number(prefix + "quantum", 0.0, min=0.0))
+        return cls(rng, sec.number(prefix + "noise_std", 0.0, min=0.0),
+                   sec.number(prefix + "quantum", 0.0, min=0.0))
 
     @property
     def ideal(self) -> bool:
@@ -51,10 +52,12 @@ class PressureSensor:
 
     def __init__(self, sec: Section, rng, env: Environment):
         sec.unknown_keys({"noise_std", "quantum"})
-        self.env, self.channel, self.depth_offset_m = env, Channel.from_config(sec, rng), 0.0   # channel in dbar
+        self.env, self.depth_offset_m = env, 0.0
+        self.channel = Channel.from_config(sec, rng)      # in dbar
 
     def read(self, state: VehicleState) -> tuple[float, float]:
-        """(depth_m, pressure_dbar): dbar = hydrostatic Pa / 1e4; depth read back through the profile inverse."""
+        """(depth_m, pressure_dbar): dbar = hydrostatic Pa / 1e4; depth read back through the profile's
+        inverse."""
         depth = state.depth_m + self.depth_offset_m
         true_dbar = self.env.pressure_pa(depth) / 1e4
         if self.channel.ideal:

@@ -43,7 +43,8 @@ class Simulator:
         self.vehicle = vehicle
         if environment is None:    # default water column: constant density at which the vehicle is neutral
             environment = Environment.from_config(Section(
-                {"density": {"kind": "constant", "value_kgm3": vehicle.reference_density}}, "<defaults>", "environment"))
+                {"density": {"kind": "constant", "value_kgm3": vehicle.reference_density}}, "<defaults>",
+                "environment"))
         self.env = environment
         targets = resolve_effects(vehicle)
         self.actuators = build_actuators(vehicle, targets)
@@ -58,9 +59,11 @@ class Simulator:
         max_depth = 1.25 * vehicle.max_depth_m + 50.0
         self.prof, self.dz = kernel_profile(self.env, max_depth)
         sb = self.env.seabed_tables()
-        self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float) for k in ("north", "east", "depth"))
+        self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float)
+                                           for k in ("north", "east", "depth"))
         self.lateral_battery = vehicle.roll_mass is None   # 'roll_mass' actuator moves the battery sideways
-        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip") if k in self.actuators]
+        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip")
+                       if k in self.actuators]
         self.u_in = np.zeros(dyn.NINPUT)
         self.external: dict[str, float] | None = None   # actuator positions supplied from outside
         self.info = np.zeros(dyn.NINFO)

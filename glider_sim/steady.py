@@ -89,7 +89,8 @@ def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_
     gamma = math.radians(30.0)
     speed = math.sqrt(abs(net_down) * math.sin(gamma) / P[dyn.Param.KD0])
     alpha = sign * math.radians(2.0)
-    z = np.array([speed * math.cos(alpha), 0.0, speed * math.sin(alpha), 0.0, -sign * (gamma - abs(alpha)), 0.0])
+    z = np.array([speed * math.cos(alpha), 0.0, speed * math.sin(alpha),
+                  0.0, -sign * (gamma - abs(alpha)), 0.0])
     steps = [0.0] + ([s for s in np.linspace(0.1, 1.0, 10)] if np.any(full[lateral] != 0.0) else [])
     for scale in steps:                              # continuation from the symmetric glide
         sol = root(residual, z, args=(inputs(scale),), method="hybr", options={"xtol": 1e-12})

@@ -12,9 +12,10 @@ from . import dynamics as dyn
 from .config import ConfigError, Section, load_yaml
 
 HYDRO_KEYS = ("K_D0", "K_D", "K_beta", "K_L0", "K_L", "K_MR", "K_q1", "K_M0", "K_M", "K_q2", "K_MY", "K_q3")
-HYDRO_INDEX = {"K_D0": dyn.Param.KD0, "K_D": dyn.Param.KD, "K_beta": dyn.Param.KBETA, "K_L0": dyn.Param.KL0, "K_L": dyn.Param.KL,
-               "K_MR": dyn.Param.KMR, "K_q1": dyn.Param.KQ1, "K_M0": dyn.Param.KM0, "K_M": dyn.Param.KM, "K_q2": dyn.Param.KQ2,
-               "K_MY": dyn.Param.KMY, "K_q3": dyn.Param.KQ3, "K_pp": dyn.Param.KPP, "K_qq": dyn.Param.KQQ, "K_rr": dyn.Param.KRR}
+K = dyn.Param
+HYDRO_INDEX = {"K_D0": K.KD0, "K_D": K.KD, "K_beta": K.KBETA, "K_L0": K.KL0, "K_L": K.KL, "K_MR": K.KMR,
+               "K_q1": K.KQ1, "K_M0": K.KM0, "K_M": K.KM, "K_q2": K.KQ2, "K_MY": K.KMY, "K_q3": K.KQ3,
+               "K_pp": K.KPP, "K_qq": K.KQQ, "K_rr": K.KRR}
 TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
             "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "antenna_position_m",
             "seabed_contact", "surface", "actuators", "effects", "sensors"}
@@ -102,7 +103,7 @@ class Vehicle:
             ar = self.wingtip["aspect_ratio"]
             P[dyn.Param.TIP_AREA] = self.wingtip["area_m2"]
             P[dyn.Param.TIP_ARM] = self.wingtip["arm_m"]
-            P[dyn.Param.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite-span slope (Prandtl lifting line)
+            P[dyn.Param.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite span (Prandtl lifting line)
             P[dyn.Param.TIP_AR] = ar
             P[dyn.Param.TIP_STALL] = math.radians(self.wingtip["stall_deg"])
         P[dyn.Param.HULL_L] = self.length_m

@@ -5,8 +5,13 @@ import timeit
 import numpy as np
 import pytest
 
-from glider_sim.actuators import (BuoyancyPump, LeadScrewBattery, RollMass, WingtipStepper,
-                                  actuators_from_config)
+from glider_sim.actuators import (
+    BuoyancyPump,
+    LeadScrewBattery,
+    RollMass,
+    WingtipStepper,
+    actuators_from_config,
+)
 from glider_sim.config import ConfigError, Section
 
 RHO_G = 1025.0 * 9.80665  # Pa per metre of depth, used to make realistic pressures

@@ -25,7 +25,8 @@ def cli(*args, check=True):
 
 
 def test_steady_cli_json_reproduces_zhou_table_2_5():
-    out = json.loads(cli("steady", "--vehicle", ZHOU, "--pump-cc", -233, "--battery-mm", 8.5, "--json").stdout)
+    out = json.loads(cli("steady", "--vehicle", ZHOU, "--pump-cc", -233, "--battery-mm", 8.5,
+                         "--json").stdout)
     for key in ("speed_mps", "pitch_deg", "aoa_deg", "glide_angle_deg", "vertical_speed_mps",
                 "horizontal_speed_mps", "roll_deg", "turn_radius_m"):
         assert key in out
@@ -37,7 +38,8 @@ def test_steady_cli_json_reproduces_zhou_table_2_5():
 
 
 def test_steady_cli_cg_shift_and_lateral_battery_on_tsukuyomi():
-    out = json.loads(cli("steady", "--vehicle", TSUKUYOMI, "--pump-cc", -500, "--cg-shift-mm", 2, "--json").stdout)
+    out = json.loads(cli("steady", "--vehicle", TSUKUYOMI, "--pump-cc", -500, "--cg-shift-mm", 2,
+                         "--json").stdout)
     assert out["battery_mm"] == pytest.approx(12.0)          # 2 mm x 150 kg / 25 kg
     assert out["speed_mps"] == pytest.approx(0.51, rel=0.02)
     assert out["horizontal_speed_mps"] / out["vertical_speed_mps"] == pytest.approx(1.5, rel=0.05)
@@ -77,7 +79,8 @@ end: {{after_s: 120}}
     assert depth[-1] < 1.5                                 # back at the surface
     fixes = [i for i, lat in enumerate(data["lat_deg"]) if not math.isnan(lat)]
     assert fixes, "GPS fixes at the surface"
-    assert all(depth[i] < 0.97 for i in fixes)   # antenna tip is at most 0.96 m from the CB: fixes only near the top
+    # the antenna tip is at most 0.96 m from the CB: fixes only near the top
+    assert all(depth[i] < 0.97 for i in fixes)
     speeds = [s for s, d in zip(data["speed_mps"], depth) if 20 < d < 50]
     assert sum(speeds) / len(speeds) == pytest.approx(0.547, rel=0.05)   # steady Zhou glide in mid-water
 

@@ -1,7 +1,7 @@
 """Time-simulation acceptance tests of the 6-DOF kernel through glider_sim.simulator.Simulator.
 
-Each test asserts numbers taken from the references (shared/reference/seed003_zhou.md,
-seed000_nakamura.md) or derived from the vehicle YAML by hand.
+Each test asserts numbers taken from the references (Zhou 2012, Nakamura et al. 2013) or derived
+from the vehicle YAML by hand.
 """
 import math
 

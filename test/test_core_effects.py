@@ -97,7 +97,8 @@ def test_ocean_current_carries_neutral_vehicle(tsukuyomi):
 
 
 def test_ocean_current_shear(tsukuyomi):
-    v = tsukuyomi.with_effects({"ocean_current": {"east_mps": 0.1, "north_mps": 0.0, "shear_north_per_m": 1e-4}})
+    v = tsukuyomi.with_effects({"ocean_current": {"east_mps": 0.1, "north_mps": 0.0,
+                                                  "shear_north_per_m": 1e-4}})
     sim = Simulator(v)
     sim.reset(depth_m=500.0, actuators={"pump": 0.0, "battery": 0.0})
     sim.run(100.0)
@@ -151,7 +152,8 @@ def test_cg_lateral_offset_roll_bias_in_glide(zhou):
         static = math.degrees(math.atan(sim.params[dyn.Param.MASS] * y_mm * 1e-3 / 0.494))
         rolls[y_mm] = (dive.roll_deg, climb.roll_deg, static)
         assert dive.roll_deg > 0.0 and climb.roll_deg > 0.0
-        # reference §7: hydrodynamics lower the dive roll (6.0/9.2 of static) and raise the climb roll (9.5/9.2)
+        # Zhou 2012 §2.7: hydrodynamics lower the dive roll (6.0/9.2 of static) and raise the climb
+        # roll (9.5/9.2)
         assert dive.roll_deg / static == pytest.approx(6.0 / 9.2, rel=0.06)
         assert climb.roll_deg / static == pytest.approx(9.5 / 9.2, rel=0.03)
     dive05, climb05, static05 = rolls[0.5]

@@ -1,7 +1,7 @@
 """Steady-flight acceptance tests: glider_sim.steady against the published targets.
 
-Targets: Zhou 2012 Table 2.5 and §2.7 (shared/reference/seed003_zhou.md §6-8) for the Slocum;
-Nakamura et al. 2013 Figs. 34 and 42 (seed000_nakamura.md §6, §9) for Tsukuyomi.
+Targets: Zhou 2012 Table 2.5 and §2.7 for the Slocum; Nakamura et al. 2013 Figs. 34 and 42 for
+Tsukuyomi.
 """
 import math
 

@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import quad
 
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import G, Environment
+from glider_sim.environment import Environment, G
 from glider_sim.frames import R_EARTH
 
 
@@ -101,7 +101,8 @@ def test_seabed_constant_and_none_tables():
     e = env(seabed={"kind": "constant", "depth_m": 850})
     assert e.seabed_depth(1e5, 3.0) == 850.0
     t = e.seabed_tables()
-    assert t["depth"].shape == (1, 1) and t["depth"][0, 0] == 850.0 and t["north"].shape == t["east"].shape == (1,)
+    assert t["depth"].shape == (1, 1) and t["depth"][0, 0] == 850.0
+    assert t["north"].shape == t["east"].shape == (1,)
     assert env().seabed_tables()["depth"][0, 0] == 1e9
 
 

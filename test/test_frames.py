@@ -32,7 +32,8 @@ def test_quaternion_is_scipys_rotation_of_base_link_in_map():
 
 @pytest.mark.parametrize("angle,pi,two_pi", [(math.pi, math.pi, math.pi), (-math.pi, -math.pi, math.pi),
                                               (3 * math.pi / 2, -math.pi / 2, 3 * math.pi / 2),
-                                              (-1e-17, -1e-17, 0.0), (7.0, 7.0 - 2 * math.pi, 7.0 - 2 * math.pi)])
+                                              (-1e-17, -1e-17, 0.0),
+                                              (7.0, 7.0 - 2 * math.pi, 7.0 - 2 * math.pi)])
 def test_radian_wraps(angle, pi, two_pi):
     assert frames.wrap_pi(angle) == pytest.approx(pi, abs=1e-15)
     assert frames.wrap_2pi(angle) == pytest.approx(two_pi, abs=1e-15)

@@ -1,5 +1,5 @@
-"""The model-gap workflow on real Slocum data (../shared/data/slocum): loading the dbd/ebd pair with
-dbdreader and gsw, and the whole workflow end to end with --calibrate auto."""
+"""The model-gap workflow on real Slocum data (the dbdreader project's test files): loading the dbd/ebd
+pair with dbdreader and gsw, and the whole workflow end to end with --calibrate auto."""
 import json
 import math
 import os

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from glider_sim.actuators import build_actuators
+from glider_sim.cli import main as gap_main
 from glider_sim.config import ConfigError
 from glider_sim.gap import hindcast as hc
-from glider_sim.cli import main as gap_main
 from glider_sim.gap.data import load_csv, load_measured
 from glider_sim.gap.search import AUTO_CALIBRATION, parse_calibrate
 from glider_sim.gap.segment import segment
@@ -90,7 +90,8 @@ def test_wingtip_replay_matches_the_stepper_emulator(zhou):
 
 def test_hindcast_command_writes_the_table(tmp_path, mission_csv):
     out = tmp_path / "hind.csv"
-    assert gap_main(["hindcast", "--measured", str(mission_csv), "--vehicle", str(ZHOU), "--out", str(out)]) == 0
+    assert gap_main(["hindcast", "--measured", str(mission_csv), "--vehicle", str(ZHOU), "--out",
+                     str(out)]) == 0
     cols, meta = read_table(out)
     meas, _ = read_table(mission_csv)
     assert meta["source"] == "glider_sim hindcast"
@@ -142,7 +143,8 @@ def test_csv_with_a_subset_of_columns_nans_and_gaps(tmp_path, zhou):
 
 def test_pump_bias_and_mass_error_are_reported_ambiguous_on_tsukuyomi(tmp_path, tsukuyomi):
     """Tsukuyomi's pump acts at the CB and the water is uniform: ρ·g·ΔV and Δm·g are the same force."""
-    rows, meta = generate(config_path("scenarios/glide_4h.yaml"), tsukuyomi, {"pump_volume_bias": {"cc": 40.0}}, seed=2)
+    rows, meta = generate(config_path("scenarios/glide_4h.yaml"), tsukuyomi,
+                          {"pump_volume_bias": {"cc": 40.0}}, seed=2)
     path = tmp_path / "t.csv"
     write_table(path, rows, meta)
     r = run_gap(path, tsukuyomi)
@@ -164,7 +166,8 @@ def test_bag_is_loaded_without_rclpy(tmp_path, zhou):
     bag_dir = tmp_path / "bag"
     w = BagWriter(bag_dir)
     for topic, typ in (("/glider/depth", "std_msgs/msg/Float64"), ("/glider/imu", "sensor_msgs/msg/Imu"),
-                       ("/glider/actuators", "sensor_msgs/msg/JointState"), ("/glider/gps/fix", "sensor_msgs/msg/NavSatFix")):
+                       ("/glider/actuators", "sensor_msgs/msg/JointState"),
+                       ("/glider/gps/fix", "sensor_msgs/msg/NavSatFix")):
         w.add_topic(topic, typ)
     for r in rows:
         t_ns = int(round(r["time_s"] * 1e9))
@@ -181,7 +184,8 @@ def test_bag_is_loaded_without_rclpy(tmp_path, zhou):
             fix = convert.navsatfix({"lat_deg": r["lat_deg"], "lon_deg": r["lon_deg"]}, r["time_s"])
             w.write("/glider/gps/fix", ser.serialize_message(fix), t_ns)
     w.close()
-    code = ("import sys, json; from glider_sim.gap.data import load_measured; m = load_measured(sys.argv[1]); "
+    code = ("import sys, json; from glider_sim.gap.data import load_measured; "
+            "m = load_measured(sys.argv[1]); "
             "print(json.dumps({'rclpy': 'rclpy' in sys.modules, 'n': len(m.t), 'fixes': len(m.fix_t), "
             "'depth': m.cols['depth_m'].tolist(), 'pitch': m.cols['pitch_deg'].tolist(), "
             "'heading': m.cols['heading_deg'].tolist(), 'battery': m.cols['battery_mm'].tolist()}))")

@@ -65,7 +65,8 @@ def test_braked_landing_is_softer_than_an_unbraked_one(default_run, tmp_path):
         d["mission"]["cycles"] = 1
         brake = d["mission"]["states"]["brake"]
         brake.update(pump_cc=-1000.0, battery_mm=12.0)           # keep diving as before
-    unbraked = MissionRunner(load_mission(variant(tmp_path, MOORING, no_brake))).run(max_duration_s=8 * 3600.0)
+    unbraked = MissionRunner(load_mission(variant(tmp_path, MOORING,
+                                                  no_brake))).run(max_duration_s=8 * 3600.0)
     assert len(default_run.touchdown_speeds) == 2 and len(unbraked.touchdown_speeds) == 1
     hard = unbraked.touchdown_speeds[0]
     assert hard == pytest.approx(0.45, abs=0.05)                 # the steady -1 L, +12 mm descent rate
@@ -178,7 +179,8 @@ def _steady_glide(tmp_path, base, course, y_mm):
 
     def vehicle_edit(v):
         v["effects"] = {"cg_lateral_offset": {"y_mm": y_mm}}
-        v["sensors"] = {"imu": {"noise_std": 0.002}, "compass": {"noise_std": 0.01}, "pressure": {"noise_std": 0.01}}
+        v["sensors"] = {"imu": {"noise_std": 0.002}, "compass": {"noise_std": 0.01},
+                        "pressure": {"noise_std": 0.01}}
     mission = load_mission(variant(tmp_path, base, edit, vehicle_edit))
     return mission, MissionRunner(mission, output_period_s=1.0).run()
 
@@ -189,7 +191,8 @@ def test_pitch_and_heading_settle_in_steady_glide(base, y_mm, tmp_path):
     mission, runner = _steady_glide(tmp_path, base, course, y_mm)
     seabed = mission.config.seabed_depth_m
     for state, leg in (("DIVE", mission.config.dive), ("ASCEND", mission.config.climb)):
-        rows = [r for r in runner.rows if r["state"] == state and 0.4 * seabed <= r["depth_m"] <= 0.9 * seabed]
+        rows = [r for r in runner.rows
+                if r["state"] == state and 0.4 * seabed <= r["depth_m"] <= 0.9 * seabed]
         assert len(rows) > 200
         pitch_err = np.array([r["pitch_deg"] - leg.pitch_deg for r in rows])
         heading_err = np.array([(r["heading_deg"] - course + 180.0) % 360.0 - 180.0 for r in rows])

@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from test_graph_ros import ROOT, RosClient, ros_env, stop
 
 pytestmark = pytest.mark.ros
@@ -71,6 +70,7 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
+
     from glider_msgs_py import names
     domain = 62
     params = tmp_path / "mission.params.yaml"
@@ -82,7 +82,8 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
                                "--params-file", str(params)],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
              for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
-                                  ("actuator_node", ["roll_mass"]), ("mission_node", []), ("dynamics_node", []))]
+                                  ("actuator_node", ["roll_mass"]), ("mission_node", []),
+                                  ("dynamics_node", []))]
     client = RosClient(domain)
     states = []
     try:
@@ -109,7 +110,8 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
         client.spin(2)
         reply = call(abort, Trigger.Request())
         assert reply.success and "abort_requested" in reply.message
-        assert client.spin(180, until=lambda: procs[3].poll() is not None)   # mission_node exits at the surface
+        assert client.spin(180,
+                           until=lambda: procs[3].poll() is not None)   # mission_node exits at the surface
         client.spin(1)
         assert states[-1] == "EMERGENCY_ASCENT: abort_requested"
         assert procs[3].returncode == 0

@@ -1,9 +1,8 @@
 """glider_msgs_py.convert: NED/FRD engine values <-> REP-103/105 (map ENU, base_link FLU) messages."""
 import math
 
-import pytest
-
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message, serialize_message
@@ -109,12 +108,14 @@ def test_euler_quaternion_round_trip():
         assert math.isclose(math.remainder(h - heading, 2 * math.pi), 0.0, abs_tol=1e-9)
     # -q is the same orientation; a message Quaternion is accepted too
     q = cv.quaternion_from_ned_euler(D(5), D(-20), D(300))
-    np.testing.assert_allclose(cv.ned_euler_from_quaternion([-c for c in q]), (D(5), D(-20), D(300)), atol=1e-12)
+    np.testing.assert_allclose(cv.ned_euler_from_quaternion([-c for c in q]), (D(5), D(-20), D(300)),
+                               atol=1e-12)
     np.testing.assert_allclose(cv.ned_euler_from_quaternion(cv._quat_msg(D(5), D(-20), D(300))),
                                (D(5), D(-20), D(300)), atol=1e-12)
     for heading, want in ((0.0, 0.0), (-0.1, 2 * math.pi - 0.1), (2 * math.pi + 0.1, 0.1)):
         h = cv.ned_euler_from_quaternion(cv.quaternion_from_ned_euler(0.0, 0.0, heading))[2]
-        assert 0.0 <= h < 2 * math.pi and math.isclose(math.remainder(h - want, 2 * math.pi), 0.0, abs_tol=1e-12)
+        assert 0.0 <= h < 2 * math.pi and math.isclose(math.remainder(h - want, 2 * math.pi), 0.0,
+                                                       abs_tol=1e-12)
 
 
 # --- odometry -----------------------------------------------------------------------------------
@@ -156,7 +157,8 @@ def test_odometry_twist_is_in_body_frame():
                       vel_north_mps=0.3, vel_east_mps=-0.2, vel_down_mps=0.1)
     msg = cv.odometry(st)
     o, lin = msg.pose.pose.orientation, msg.twist.twist.linear
-    np.testing.assert_allclose(rot((o.x, o.y, o.z, o.w)) @ [lin.x, lin.y, lin.z], (-0.2, 0.3, -0.1), atol=1e-12)
+    np.testing.assert_allclose(rot((o.x, o.y, o.z, o.w)) @ [lin.x, lin.y, lin.z], (-0.2, 0.3, -0.1),
+                               atol=1e-12)
 
 
 def test_odometry_angular_rates_frd_to_flu():
@@ -178,7 +180,8 @@ def test_imu():
     w, a = msg.angular_velocity, msg.linear_acceleration
     assert (w.x, w.y, w.z) == (0.01, 0.02, -0.03)
     assert (a.x, a.y, a.z) == (0.5, 0.1, 9.7)     # at rest an FLU accelerometer reads +g up
-    for cov in (msg.orientation_covariance, msg.angular_velocity_covariance, msg.linear_acceleration_covariance):
+    for cov in (msg.orientation_covariance, msg.angular_velocity_covariance,
+                msg.linear_acceleration_covariance):
         assert list(cov) == [0.0] * 9
 
 
@@ -195,7 +198,8 @@ def test_altimeter_range():
     msg = roundtrip(cv.altimeter(12.0, 3.0, 100.0))
     assert (msg.header.frame_id, msg.radiation_type) == ("altimeter", Range.ULTRASOUND)
     assert math.isclose(msg.range, 12.0) and math.isclose(msg.max_range, 100.0)
-    assert math.isclose(msg.min_range, 0.3, rel_tol=1e-6) and math.isclose(msg.field_of_view, 0.26, rel_tol=1e-6)
+    assert math.isclose(msg.min_range, 0.3, rel_tol=1e-6) and math.isclose(msg.field_of_view, 0.26,
+                                                                           rel_tol=1e-6)
     none = roundtrip(cv.altimeter(math.nan, 3.0, 100.0))
     assert none.range == math.inf
 
@@ -220,7 +224,8 @@ def test_joint_state_round_trip():
                                    [4.2, 1.0, 0.1, 0.0], 9.0))
     assert isinstance(msg, JointState) and cv.from_stamp(msg.header.stamp) == 9.0
     assert cv.joints_from_joint_state(msg) == {"pump_cc": (250.0, 1.0, 4.2), "battery_mm": (-12.5, 0.0, 1.0),
-                                               "wingtip_deg": (3.0, 0.5, 0.1), "roll_mass_mm": (0.0, 0.0, 0.0)}
+                                               "wingtip_deg": (3.0, 0.5, 0.1),
+                                               "roll_mass_mm": (0.0, 0.0, 0.0)}
     partial = cv.joints_from_joint_state(JointState(name=["a"], position=[1.0]))
     assert partial["a"][0] == 1.0 and math.isnan(partial["a"][1]) and math.isnan(partial["a"][2])
 

@@ -10,7 +10,6 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-
 REPO = Path(__file__).resolve().parents[1]
 PIN_RE = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([A-Za-z0-9.+!_-]+)$")
 
@@ -57,8 +56,7 @@ def test_bench_requirements_pinned_and_separate():
 
 
 def test_ament_index_finds_installed_package(monkeypatch):
-    from ament_index_python.packages import (get_package_prefix,
-                                             get_package_share_directory)
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
     prefix = os.path.realpath(sys.prefix)
     existing = os.environ.get("AMENT_PREFIX_PATH", "")

@@ -103,7 +103,8 @@ def test_quantisation():
 
 def test_biases_and_offsets():
     s = suite()
-    s.pressure.depth_offset_m, s.imu.pitch_bias_rad, s.compass.heading_bias_rad = 2.5, math.radians(3.0), math.radians(-10.0)
+    s.pressure.depth_offset_m = 2.5
+    s.imu.pitch_bias_rad, s.compass.heading_bias_rad = math.radians(3.0), math.radians(-10.0)
     r = s.sample(state(depth_m=300.0, heading_rad=math.radians(5.0)), 1.0)
     assert r["depth_m"] == 302.5
     assert r["pressure_dbar"] == ENV.pressure_pa(302.5) / 1e4

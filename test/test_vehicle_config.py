@@ -70,12 +70,14 @@ def test_pump_in_simulation_moves_at_the_configured_rate(tsukuyomi):
 def test_parameters_reach_the_kernel(tsukuyomi, raw):
     P = tsukuyomi.param_vector()
     masses = raw["masses"]
-    total = masses["hull"]["mass_kg"] + sum(m["mass_kg"] for m in masses["fixed"]) + masses["battery"]["mass_kg"]
+    total = (masses["hull"]["mass_kg"] + sum(m["mass_kg"] for m in masses["fixed"])
+             + masses["battery"]["mass_kg"])
     assert total == 150.0 and P[dyn.Param.MASS] == total
     assert P[dyn.Param.V0] == pytest.approx(total / raw["reference_density_kgm3"])
     assert P[dyn.Param.KD0] == raw["hydrodynamics"]["K_D0"] and P[dyn.Param.KL] == raw["hydrodynamics"]["K_L"]
     assert P[dyn.Param.MF2] == raw["added_mass"]["sway_kg"]
-    assert P[dyn.Param.MP] == masses["battery"]["mass_kg"] and P[dyn.Param.MT] == 0.0   # no separate roll mass
+    assert P[dyn.Param.MP] == masses["battery"]["mass_kg"]
+    assert P[dyn.Param.MT] == 0.0                                   # no separate roll mass
     assert P[dyn.Param.REST_CLEAR] == raw["seabed_contact"]["rest_clearance_m"]
     assert tsukuyomi.battery_mm_for_cg_shift(5.0) == pytest.approx(30.0)
 

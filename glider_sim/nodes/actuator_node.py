@@ -76,7 +76,8 @@ class ActuatorNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         if not self.matched:               # answer no tick before every reader (recorder too) is matched
-            self.matched = publishers_matched(self, {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}, {})
+            publishers = {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}
+            self.matched = publishers_matched(self, publishers, {})
             if not self.matched:
                 return                     # dynamics_node repeats the first /clock until all answer
         t = convert.from_stamp(msg.clock)
@@ -109,4 +110,5 @@ wingtip_main = _main("wingtip")
 roll_mass_main = _main("roll_mass")
 
 if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump")(sys.argv))
+    actuator = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump"
+    sys.exit(_main(actuator)(sys.argv))

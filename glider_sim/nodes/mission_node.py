@@ -41,7 +41,8 @@ class MissionNode(Node):
         path = declare(self, "scenario", "") or str(config_path("missions/virtual_mooring.yaml"))
         self.mission = load_mission(path)
         cfg = self.mission.config
-        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=declare(self, "autostart", True))
+        self.ctl = MissionController(cfg, self.mission.scenario.vehicle,
+                                     autostart=declare(self, "autostart", True))
         for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
             value = getattr(cfg, field)                     # from the first surfacing on
             given = declare(self, param, int(value) if field == "cycles" else float(value))
@@ -50,7 +51,8 @@ class MissionNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
-        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos) for a in self.ctl.fitted}
+        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
+                    for a in self.ctl.fitted}
         self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
         self.state_pub = self.create_publisher(String, names.MISSION_STATE, pub_qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, pub_qos)
@@ -105,7 +107,8 @@ class MissionNode(Node):
 
     def _on_altimeter(self, msg: Range) -> None:
         r = float(msg.range)
-        self.altitude = r if math.isfinite(r) and 0.0 <= r <= msg.max_range else math.nan   # REP-117: inf = no echo
+        # REP-117: +inf = no echo
+        self.altitude = r if math.isfinite(r) and 0.0 <= r <= msg.max_range else math.nan
         self.alt_t = convert.from_stamp(msg.header.stamp)
         self._try_tick()
 
@@ -193,7 +196,8 @@ class MissionNode(Node):
         ctl, text = self.ctl, self._state_text()
         self.next_diagnostics = t + DIAGNOSTICS_PERIOD_S
         level = DiagnosticStatus.ERROR if ctl.reason else DiagnosticStatus.OK
-        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node", message=text,
+        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
+                                  message=text,
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
         self.diag_pub.publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
 
