@@ -50,9 +50,9 @@ def _finite(x: float, what: str) -> float:
 
 @dataclass(eq=False, slots=True)
 class Actuator:
-    """Shared state and configuration parsing. `LIMITS` names the (min, max) settings."""
+    """Shared state and configuration parsing; the settings min_<UNIT> and max_<UNIT> are the limits."""
     name: ClassVar[str] = ""
-    LIMITS: ClassVar[tuple[str, str]] = ("", "")
+    UNIT: ClassVar[str] = ""             # the unit of position, cc, mm or deg
     velocity: float = state()
     power_w: float = state()
     energy_j: float = state()
@@ -74,7 +74,7 @@ class Actuator:
                 values[f.name] = tuple(section.vector(f.name, f.metadata["length"]))
             else:
                 values[f.name] = section.number(f.name, default, **f.metadata["checks"])
-        lo_key, hi_key = cls.LIMITS
+        lo_key, hi_key = f"min_{cls.UNIT}", f"max_{cls.UNIT}"
         if values[hi_key] <= values[lo_key]:
             raise section.error(hi_key, f"must be > {lo_key} ({values[lo_key]}), got {values[hi_key]}")
         cls.check(section, values)
@@ -98,7 +98,6 @@ class LinearActuator(Actuator):
     limits, so the position never leaves them. ``actual`` equals ``position`` (closed-loop
     feedback, e.g. a potentiometer on the piston or screw).
     """
-    DEADBAND: ClassVar[str] = ""        # the deadband setting
     lo: float = state()
     hi: float = state()
     deadband: float = state()
@@ -107,9 +106,9 @@ class LinearActuator(Actuator):
     _moving: bool = state(False)
 
     def __post_init__(self) -> None:
-        lo_key, hi_key = self.LIMITS
-        self.lo, self.hi = getattr(self, lo_key), getattr(self, hi_key)
-        self.deadband = getattr(self, self.DEADBAND)
+        unit = self.UNIT                   # settings min_<unit>, max_<unit>, deadband_<unit>
+        self.lo, self.hi = getattr(self, "min_" + unit), getattr(self, "max_" + unit)
+        self.deadband = getattr(self, "deadband_" + unit)
         self.derive()
         self.reset(min(max(0.0, self.lo), self.hi))
 
@@ -179,8 +178,7 @@ class BuoyancyPump(LinearActuator):
     relative to the ~1 atm hull interior (gauge). ``pressure_loss_pa`` adds line and valve losses.
     """
     name: ClassVar[str] = "pump"
-    LIMITS: ClassVar[tuple[str, str]] = ("min_cc", "max_cc")
-    DEADBAND: ClassVar[str] = "deadband_cc"
+    UNIT: ClassVar[str] = "cc"
     min_cc: float = setting()
     max_cc: float = setting()
     piston_area_m2: float = setting(positive=True)
@@ -238,11 +236,19 @@ class BuoyancyPump(LinearActuator):
 
 
 @dataclass(eq=False, slots=True)
-class LeadScrewBattery(LinearActuator):
+class Servo(LinearActuator):
+    """A position servo that runs at `speed_mm_s` and draws `motor_power_w` while it runs."""
+
+    def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
+        _check_dt(dt)
+        self._advance(dt, self.speed_mm_s, self.motor_power_w)
+
+
+@dataclass(eq=False, slots=True)
+class LeadScrewBattery(Servo):
     """Pitch battery on a lead screw, in mm from neutral, + = forward (Nam et al. 2017 Eq. 11)."""
     name: ClassVar[str] = "battery"
-    LIMITS: ClassVar[tuple[str, str]] = ("min_mm", "max_mm")
-    DEADBAND: ClassVar[str] = "deadband_mm"
+    UNIT: ClassVar[str] = "mm"
     min_mm: float = setting()
     max_mm: float = setting()
     motor_speed_rad_s: float = setting(positive=True)
@@ -256,26 +262,17 @@ class LeadScrewBattery(LinearActuator):
         # Carriage speed v = omega*L_lead/n (Nam Eq. 11; omega in rev/s, L_lead in m/rev), in mm/s.
         self.speed_mm_s = self.motor_speed_rad_s / TWO_PI * self.screw_lead_m / self.gear_ratio * 1e3
 
-    def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        _check_dt(dt)
-        self._advance(dt, self.speed_mm_s, self.motor_power_w)  # motor_power_w while running
-
 
 @dataclass(eq=False, slots=True)
-class RollMass(LinearActuator):
+class RollMass(Servo):
     """Lateral roll trim mass in mm, + = starboard: a rate-limited position servo (Zhou 2012 ARTM, ±60 mm)."""
     name: ClassVar[str] = "roll_mass"
-    LIMITS: ClassVar[tuple[str, str]] = ("min_mm", "max_mm")
-    DEADBAND: ClassVar[str] = "deadband_mm"
+    UNIT: ClassVar[str] = "mm"
     min_mm: float = setting()
     max_mm: float = setting()
     speed_mm_s: float = setting(positive=True)
     motor_power_w: float = setting(min=0.0)
     deadband_mm: float = setting(0.5, min=0.0)
-
-    def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
-        _check_dt(dt)
-        self._advance(dt, self.speed_mm_s, self.motor_power_w)
 
 
 @dataclass(eq=False, slots=True)
@@ -292,7 +289,7 @@ class WingtipStepper(Actuator):
     all the time, so power_w is not 0 at rest unless that is 0.
     """
     name: ClassVar[str] = "wingtip"
-    LIMITS: ClassVar[tuple[str, str]] = ("min_deg", "max_deg")
+    UNIT: ClassVar[str] = "deg"
     step_deg: float = setting(positive=True)
     max_step_rate_hz: float = setting(positive=True)
     min_deg: float = setting()
