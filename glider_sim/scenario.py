@@ -66,8 +66,8 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     if vehicle is None:
         name = root.string("vehicle")
         candidate = Path(path).parent / name
-        path = candidate if candidate.exists() else config_path(f"vehicles/{Path(name).name}")
-        vehicle = load_vehicle(path)
+        shipped = f"vehicles/{Path(name).name}"
+        vehicle = load_vehicle(candidate if candidate.exists() else config_path(shipped))
     env_data = dict(data.get("environment") or {})
     env_data.setdefault("density", {"kind": "constant", "value_kgm3": vehicle.reference_density})
     env = Environment.from_config(Section(env_data, path, "environment"))
