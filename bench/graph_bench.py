@@ -41,7 +41,8 @@ def busy_cores(count: int):
             proc.wait()
 
 
-def graph_rtf(single_process: bool, record: bool, domain: int, busy: int = 0) -> tuple[float, float, float, dict]:
+def graph_rtf(single_process: bool, record: bool, domain: int,
+              busy: int = 0) -> tuple[float, float, float, dict]:
     """(real-time factor, simulated seconds, stop seconds, messages missing from the bag per topic).
     Wall time counts from process start to the end of the schedule; stop seconds from there until
     every node has exited (with the recorder: until the bag is closed, so a recorder that lags
@@ -65,7 +66,7 @@ def _missing(bag: Path, scenario_file: str) -> dict:
     from glider_sim.lockstep import lockstep_gaps
     from glider_sim.scenario import load_scenario
     scenario = load_scenario(scenario_file)
-    return lockstep_gaps(bag, actuators=len(scenario.vehicle.raw.get("actuators", {})), dt_s=scenario.dt_s)
+    return lockstep_gaps(bag, actuators=len(scenario.vehicle.actuators), dt_s=scenario.dt_s)
 
 
 def _simulated_seconds(log_dir: str) -> float:

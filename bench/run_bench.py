@@ -17,8 +17,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from glider_sim.scenario import ScenarioRunner, load_scenario   # noqa: E402
-from glider_sim.vehicle import config_path                      # noqa: E402
+from glider_sim.scenario import ScenarioRunner, load_scenario  # noqa: E402
+from glider_sim.vehicle import config_path  # noqa: E402
 
 
 def engine_rtf(scenario_file: str, repeats: int = 3) -> tuple[float, float]:
@@ -42,7 +42,8 @@ def main() -> None:
     missing = []                                   # messages the recorded bags lack (should be none)
     stop_s = {k: [] for k in runs}
     for i in range(3):                             # interleaved, best of three: this machine is noisy
-        for key, single, record, domain in (("multi", False, True, 51), ("multi_no_recorder", False, False, 52),
+        for key, single, record, domain in (("multi", False, True, 51),
+                                            ("multi_no_recorder", False, False, 52),
                                             ("single", True, True, 53)):
             rtf, _, stop, lost = graph_rtf(single, record, domain + 3 * i)
             runs[key].append(rtf)
@@ -76,9 +77,9 @@ def main() -> None:
         "graph_scenario": "virtual_mooring_24h.yaml with cycles: 2 (Tsukuyomi, 3000 m, 2 h sleep)",
         "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count()},
     }
-    from gap_bench import measure_gap              # the model-gap workflow on 4 h and 24 h datasets
+    from gap_bench import measure_gap  # the model-gap workflow on 4 h and 24 h datasets
     out.update(measure_gap())
-    from startup_bench import measure_startup      # `ros2 run glider_sim dynamics_node` to its first tick
+    from startup_bench import measure_startup  # `ros2 run glider_sim dynamics_node` to its first tick
     out.update(measure_startup())
     print(json.dumps(out, indent=2))
 

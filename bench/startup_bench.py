@@ -29,7 +29,8 @@ def _first_clock_s(cmd: list[str], domain: int, timeout_s: float = 120.0) -> flo
     import rclpy
     from rosgraph_msgs.msg import Clock
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix, PATH=f"{Path(sys.prefix) / 'bin'}{os.pathsep}{os.environ['PATH']}")
+               AMENT_PREFIX_PATH=sys.prefix,
+               PATH=f"{Path(sys.prefix) / 'bin'}{os.pathsep}{os.environ['PATH']}")
     env.pop("PYTHONPATH", None)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)

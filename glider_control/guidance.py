@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from glider_sim.frames import wrap_2pi
+
 
 class FlightModel:
     """Steady-flight angle of attack from the pitch, as gliderflight does for dead reckoning
@@ -23,8 +25,11 @@ class FlightModel:
     def __init__(self, k_d0: float, k_d: float, k_l: float):
         from scipy.optimize import brentq
         self.pitch = np.radians(np.linspace(2.0, 85.0, 167))
-        residual = lambda a, th: math.tan(th + a) * k_l * a - (k_d0 + k_d * a * a)
-        self.aoa = np.array([brentq(residual, 1e-6, math.pi / 2 - th - 1e-6, args=(th,)) for th in self.pitch])
+
+        def residual(a, th):
+            return math.tan(th + a) * k_l * a - (k_d0 + k_d * a * a)
+        self.aoa = np.array([brentq(residual, 1e-6, math.pi / 2 - th - 1e-6, args=(th,))
+                             for th in self.pitch])
 
     def path_angle(self, pitch_rad: float) -> float:
         th = abs(pitch_rad)
@@ -77,9 +82,5 @@ def course_to(north_m: float, east_m: float, target_n: float, target_e: float,
     if speed_h_mps <= 0.0:
         return bearing
     ratio = max(-1.0, min(1.0, -cross / speed_h_mps))
-    return (bearing + math.asin(ratio)) % (2.0 * math.pi)
+    return wrap_2pi(bearing + math.asin(ratio))
 
-
-def wrap_pi(angle: float) -> float:
-    """Angle in (−π, π]."""
-    return math.atan2(math.sin(angle), math.cos(angle))

@@ -232,7 +232,8 @@ def _qos_string(profiles: List[Dict[str, object]]) -> str:
 # record field by field in Python and makes a new compressor per chunk: with one chunk per 1 s
 # tick that was most of the recorder's CPU). Layouts: https://mcap.dev/spec
 _MESSAGE = struct.Struct("<BQHIQQ")       # opcode, length, channel id, sequence, log time, publish time
-_CHUNK = struct.Struct("<BQQQQII")        # opcode, length, start, end, uncompressed size, crc, len(compression)
+# opcode, length, start, end, uncompressed size, crc, len(compression)
+_CHUNK = struct.Struct("<BQQQQII")
 _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
 _COMPRESSIONS = ("zstd", "lz4", "none", "")
 

@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix, NavSatStatus, Range
 from std_msgs.msg import Float64, Header, String
 
+from glider_sim import frames
 from glider_sim.state import VehicleState
 
 from .names import FRAME_ALTIMETER, FRAME_BASE, FRAME_GPS, FRAME_MAP, FRAME_PRESSURE
@@ -25,7 +26,6 @@ from .names import FRAME_ALTIMETER, FRAME_BASE, FRAME_GPS, FRAME_MAP, FRAME_PRES
 ATMOSPHERE_PA = 101325.0          # standard atmosphere added to sea pressure for absolute pressure
 ALTIMETER_MIN_RANGE_M = 0.3
 ALTIMETER_FOV_RAD = 0.26
-TWO_PI = 2.0 * math.pi
 
 
 # --- time -------------------------------------------------------------------------------------
@@ -66,25 +66,14 @@ def frd_to_flu(x: float, y: float, z: float) -> tuple[float, float, float]:
 
 
 def quaternion_from_ned_euler(roll: float, pitch: float, heading: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles: ZYX(yaw=π/2−ψ, pitch=−θ, roll=φ)."""
-    hr, hp, hy = 0.5 * roll, -0.5 * pitch, 0.5 * (0.5 * math.pi - heading)
-    cr, sr, cp, sp, cy, sy = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp), math.cos(hy), math.sin(hy)
-    return (sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)
+    """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles (glider_sim.frames)."""
+    return frames.quaternion_from_euler(roll, pitch, heading)
 
 
 def ned_euler_from_quaternion(q) -> tuple[float, float, float]:
-    """Inverse of quaternion_from_ned_euler; q is (x, y, z, w) or a geometry_msgs/Quaternion; heading in [0, 2π)."""
-    x, y, z, w = (q.x, q.y, q.z, q.w) if hasattr(q, "w") else q
-    s = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / s, y / s, z / s, w / s
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch_flu = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    heading = (0.5 * math.pi - yaw) % TWO_PI
-    return roll, -pitch_flu, heading if heading < TWO_PI else 0.0
+    """Inverse of quaternion_from_ned_euler; q is (x, y, z, w) or a geometry_msgs/Quaternion;
+    heading in [0, 2π)."""
+    return frames.euler_from_quaternion(*((q.x, q.y, q.z, q.w) if hasattr(q, "w") else q))
 
 
 def _quat_msg(roll: float, pitch: float, heading: float) -> Quaternion:
@@ -99,19 +88,22 @@ def _vec3(v) -> Vector3:
 # --- state --------------------------------------------------------------------------------------
 
 def odometry(state: VehicleState) -> Odometry:
-    """nav_msgs/Odometry: pose in map (ENU), twist in child base_link (FLU) per Odometry.msg; covariances 0 (truth)."""
+    """nav_msgs/Odometry: pose in map (ENU), twist in child base_link (FLU) per Odometry.msg;
+    covariances 0 (truth)."""
     msg = Odometry(header=_header(state.t, FRAME_MAP), child_frame_id=FRAME_BASE)
     p = msg.pose.pose.position
     p.x, p.y, p.z = ned_to_enu(state.north_m, state.east_m, state.depth_m)
     msg.pose.pose.orientation = _quat_msg(state.roll_rad, state.pitch_rad, state.heading_rad)
-    v_frd = state.rotation_body_to_ned().T @ np.array([state.vel_north_mps, state.vel_east_mps, state.vel_down_mps])
+    v_frd = state.rotation_body_to_ned().T @ np.array([state.vel_north_mps, state.vel_east_mps,
+                                                       state.vel_down_mps])
     msg.twist.twist.linear = _vec3(frd_to_flu(*v_frd))
     msg.twist.twist.angular = _vec3(frd_to_flu(state.p_radps, state.q_radps, state.r_radps))
     return msg
 
 
 def state_from_odometry(msg: Odometry) -> dict:
-    """Engine position/attitude (north_m, east_m, depth_m, roll_rad, pitch_rad, heading_rad) from an Odometry."""
+    """Engine position/attitude (north_m, east_m, depth_m, roll_rad, pitch_rad, heading_rad) from an
+    Odometry."""
     p = msg.pose.pose.position
     roll, pitch, heading = ned_euler_from_quaternion(msg.pose.pose.orientation)
     return {"north_m": p.y, "east_m": p.x, "depth_m": -p.z,
@@ -121,7 +113,8 @@ def state_from_odometry(msg: Odometry) -> dict:
 # --- sensors ------------------------------------------------------------------------------------
 
 def imu(reading: dict, t: float) -> Imu:
-    """sensor_msgs/Imu in base_link (FLU); covariances all 0 = 'known but unspecified' (Imu.msg; −1 = missing)."""
+    """sensor_msgs/Imu in base_link (FLU); covariances all 0 = 'known but unspecified' (Imu.msg;
+    −1 = missing)."""
     return Imu(header=_header(t, FRAME_BASE),
                orientation=_quat_msg(reading["roll_rad"], reading["pitch_rad"], reading["heading_rad"]),
                angular_velocity=_vec3(frd_to_flu(reading["p_radps"], reading["q_radps"], reading["r_radps"])),
@@ -158,7 +151,8 @@ def altimeter(altitude_m: float, t: float, max_range_m: float) -> Range:
 
 
 def navsatfix(gps: dict, t: float, horizontal_std_m: float | None = None) -> NavSatFix:
-    """sensor_msgs/NavSatFix at sea level; DIAGONAL_KNOWN σ² (m², ENU) on every axis if σ is given, else UNKNOWN."""
+    """sensor_msgs/NavSatFix at sea level; DIAGONAL_KNOWN σ² (m², ENU) on every axis if σ is given,
+    else UNKNOWN."""
     msg = NavSatFix(header=_header(t, FRAME_GPS),
                     status=NavSatStatus(status=NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS),
                     latitude=float(gps["lat_deg"]), longitude=float(gps["lon_deg"]), altitude=0.0,
@@ -185,8 +179,32 @@ def joints_from_joint_state(msg: JointState) -> dict[str, tuple[float, float, fl
     return {name: (cols[0][i], cols[1][i], cols[2][i]) for i, name in enumerate(msg.name)}
 
 
+ACTUAL = "_actual"              # joint '<actuator>_actual_<unit>': the true position, where it can differ
+
+
+def actual_joint(joint: str) -> str:
+    """The joint of an actuator's true position: 'wingtip_deg' -> 'wingtip_actual_deg'."""
+    name, unit = joint.rsplit("_", 1)
+    return f"{name}{ACTUAL}_{unit}"
+
+
+def actuator_positions(msg: JointState) -> tuple[dict[str, float], dict[str, float]]:
+    """(reported, actual) positions by actuator name from a /glider/actuators JointState: joint
+    '<actuator>_<unit>' is the position the vehicle reports, '<actuator>_actual_<unit>' the true one
+    (the open-loop wingtip's step count can differ from its deflection). NaN stays NaN."""
+    reported, actual = {}, {}
+    for joint, (position, _, _) in joints_from_joint_state(msg).items():
+        name = joint.rsplit("_", 1)[0]
+        if name.endswith(ACTUAL):
+            actual[name[:-len(ACTUAL)]] = position
+        else:
+            reported[name] = position
+    return reported, actual
+
+
 def power_status(actuator: str, power_w: float, energy_j: float, t: float) -> DiagnosticArray:
-    """diagnostic_msgs/DiagnosticArray with one OK status 'glider/<actuator>' carrying power_w and energy_j."""
+    """diagnostic_msgs/DiagnosticArray with one OK status 'glider/<actuator>' carrying power_w and
+    energy_j."""
     status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"glider/{actuator}", hardware_id=actuator,
                               message=f"{float(power_w):.3g} W",
                               values=[KeyValue(key="power_w", value=repr(float(power_w))),

@@ -15,11 +15,9 @@ import sys
 import time
 from pathlib import Path
 
-
 import yaml
 
 from .config import ConfigError, load_yaml
-
 from .lockstep import ACK_TIMEOUT_S
 
 STOP_TIMEOUT_S = ACK_TIMEOUT_S + 15.0      # a node waits up to ACK_TIMEOUT_S for its readers at exit
@@ -115,7 +113,7 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
     scenario_path = scenario_from_params(params_file)
     scenario = load_scenario(scenario_path)
     controller = "mission_node" if "mission" in load_yaml(scenario_path) else "schedule_node"
-    actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.raw.get("actuators", {})]
+    actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.actuators]
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ConfigError(out_dir, "--out", "bag directory exists and is not empty")
@@ -162,7 +160,8 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
             time.sleep(0.05)
         wall = time.perf_counter() - t0
     finally:
-        recorder = "recorder_node" if "recorder_node" in procs else "graph" if single_process and record else None
+        recorder = ("recorder_node" if "recorder_node" in procs
+                    else "graph" if single_process and record else None)
         others = [n for n in procs if n != recorder]
         codes = dict(zip(others, _stop([procs[n] for n in others])))
         if recorder in procs:
@@ -172,8 +171,8 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
 
 
 def replay(bag: str | Path, rate: float = 1.0, env: dict | None = None) -> int:
-    cmd = [sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args", "-p", f"bag:={Path(bag).resolve()}",
-           "-p", f"rate:={float(rate)}"]
+    cmd = [sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
+           "-p", f"bag:={Path(bag).resolve()}", "-p", f"rate:={float(rate)}"]
     return subprocess.call(cmd, env=ros_env(env))
 
 

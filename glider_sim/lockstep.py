@@ -38,14 +38,14 @@ START_CLOCK_PERIOD_S = 0.02   # wall time between the repeated /clock = 0 of the
 
 
 def node_of(actuator: str) -> str:
-    """The node that runs an actuator: 'pump' -> 'pump_node', '/glider1/pump' -> '/glider1/pump_node'."""
+    """The node that runs an actuator: 'pump' -> 'pump_node', 'glider1/pump' -> 'glider1/pump_node'."""
     return f"{actuator}_node"
 
 
 def run_hint(actuator: str) -> str:
     """How to start an actuator's node: `ros2 run glider_sim pump_node [--ros-args -r __ns:=/glider1]`."""
     namespace, _, name = actuator.rpartition("/")
-    remap = f" --ros-args -r __ns:={namespace}" if namespace else ""
+    remap = f" --ros-args -r __ns:=/{namespace.strip('/')}" if namespace else ""
     return f"`ros2 run glider_sim {name}_node{remap}`"
 
 
@@ -87,11 +87,12 @@ class Done:
 class Lockstep:
     """Events in (`reported`, `acked`, `recorder_progress`, `graph`), actions out (`advance`).
 
-    `actuators` are the actuator names the vehicle has ('pump'; in a fleet '/glider1/pump', run by
-    node '/glider1/pump_node'); `controllers` the node names that must acknowledge every tick. A
-    controller that leaves the graph (its mission is over) is no longer waited for. `actuator_wait_s` > 0: actuators whose node is not in the graph after
-    that long (wall time) run internally; 0 waits for their nodes for ever. `max_wait_s`: a node
-    that is in the protocol but silent that long is logged and the graph goes on with its last
+    `actuators` are the actuators' names ('pump'; in a fleet 'glider1/pump', run by node
+    'glider1/pump_node', the fully qualified name without its leading slash); `controllers` the
+    nodes that must acknowledge every tick. A controller that leaves the graph (its mission is
+    over) is no longer waited for. `actuator_wait_s` > 0: actuators whose node is not in the graph
+    after that long (wall time) run internally; 0 waits for their nodes for ever. `max_wait_s`: a
+    node that is in the protocol but silent that long is logged and the graph goes on with its last
     values. Times passed as `now` are wall seconds (time.monotonic())."""
 
     def __init__(self, dt: float, actuators, controllers=(), *, max_wait_s: float = 5.0,
@@ -168,7 +169,8 @@ class Lockstep:
 
     def _recorder_behind(self) -> bool:
         """Flow control: the next /clock would be more than the window ahead of the recorder."""
-        return self.recorder_present and self.t + self.dt - self.progress > self.window_ticks * self.dt + EPS_S
+        ahead = self.t + self.dt - self.progress
+        return self.recorder_present and ahead > self.window_ticks * self.dt + EPS_S
 
     def waiting_for(self) -> str:
         """What the protocol waits for now, in words ('' when nothing)."""
@@ -317,7 +319,8 @@ def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
     bag. Reads the raw CDR stamps: no rclpy, quick on long bags."""
     stamped = [names.in_namespace(t, namespace) for t in PER_TICK_STAMPED]
     unstamped = [names.in_namespace(t, namespace) for t in PER_TICK_UNSTAMPED]
-    ack, joints = names.in_namespace(names.TICK_ACK, namespace), names.in_namespace(names.ACTUATORS, namespace)
+    ack = names.in_namespace(names.TICK_ACK, namespace)
+    joints = names.in_namespace(names.ACTUATORS, namespace)
     seen = {topic: Counter() for topic in stamped + unstamped}
     for topic, _type, log_ns, data in read_bag(bag):
         if topic in seen:

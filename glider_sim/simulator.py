@@ -6,10 +6,11 @@ import math
 import numpy as np
 
 from . import dynamics as dyn
-from .actuators import actuators_from_config
+from .actuators import build_actuators
 from .config import Section
-from .effects import EffectTargets, apply_effects, parse_effects
+from .effects import resolve_effects
 from .environment import Environment
+from .frames import rotation, wrap_2pi
 from .sensors import SensorSuite
 from .state import VehicleState
 from .vehicle import Vehicle
@@ -42,30 +43,35 @@ class Simulator:
         self.vehicle = vehicle
         if environment is None:    # default water column: constant density at which the vehicle is neutral
             environment = Environment.from_config(Section(
-                {"density": {"kind": "constant", "value_kgm3": vehicle.reference_density}}, "<defaults>", "environment"))
+                {"density": {"kind": "constant", "value_kgm3": vehicle.reference_density}}, "<defaults>",
+                "environment"))
         self.env = environment
-        self.actuators = actuators_from_config(vehicle.actuator_section())
+        targets = resolve_effects(vehicle)
+        self.actuators = build_actuators(vehicle, targets)
         self.sensors = SensorSuite.from_config(vehicle.sensors_section(), self.env, seed)
-        self.params = vehicle.param_vector()
-        self.effects = parse_effects(vehicle.effects_section())
-        targets = EffectTargets(self.params, self.sensors, self.actuators)
-        apply_effects(self.effects, targets)
+        self.effects = vehicle.effects
+        self.params = targets.params
         self.offsets = targets.offsets
+        self.sensors.pressure.depth_offset_m = targets.depth_offset_m
+        self.sensors.imu.pitch_bias_rad = targets.pitch_bias_rad
+        self.sensors.compass.heading_bias_rad = targets.heading_bias_rad
         self.h_max, self.h_surface = h_max, h_surface
         max_depth = 1.25 * vehicle.max_depth_m + 50.0
         self.prof, self.dz = kernel_profile(self.env, max_depth)
         sb = self.env.seabed_tables()
-        self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float) for k in ("north", "east", "depth"))
+        self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float)
+                                           for k in ("north", "east", "depth"))
         self.lateral_battery = vehicle.roll_mass is None   # 'roll_mass' actuator moves the battery sideways
-        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip") if k in self.actuators]
-        self.u_in = np.zeros(5)
+        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip")
+                       if k in self.actuators]
+        self.u_in = np.zeros(dyn.NINPUT)
         self.external: dict[str, float] | None = None   # actuator positions supplied from outside
         self.info = np.zeros(dyn.NINFO)
         self.t = 0.0
         self.x = np.zeros(12)
         self.mode = dyn.FREE
         self._vel_earth = np.zeros(3)
-        self._specific_force = np.array([0.0, 0.0, -self.params[dyn.G]])
+        self._specific_force = np.array([0.0, 0.0, -self.params[dyn.Param.G]])
         self._sensor_t = 0.0
         self._accel_t = 0.0
         self.surface_zone_m = vehicle.length_m + 2.0
@@ -96,9 +102,9 @@ class Simulator:
     def drop_weight(self, mass_kg: float) -> None:
         """Release an emergency weight carried at the centre of buoyancy: the rigid mass falls by
         mass_kg (no moment change). Non-positive or non-finite values raise ValueError."""
-        if not (math.isfinite(mass_kg) and 0.0 < mass_kg < self.params[dyn.MASS]):
+        if not (math.isfinite(mass_kg) and 0.0 < mass_kg < self.params[dyn.Param.MASS]):
             raise ValueError(f"drop weight must be a positive mass below the vehicle's, got {mass_kg!r}")
-        self.params[dyn.MASS] -= mass_kg
+        self.params[dyn.Param.MASS] -= mass_kg
 
     def set_external_actuators(self, actual: dict[str, float]) -> None:
         """Drive the dynamics with true actuator positions from outside (e.g. the ROS actuator
@@ -111,19 +117,15 @@ class Simulator:
             actual = {name: act.actual for name, act in self.actuators.items()}
         else:
             actual = self.external
-        u = self.u_in
-        if "pump" in actual:
-            u[0] = (actual["pump"] + self.offsets["pump_cc"]) * 1e-6
-        if "battery" in actual:
-            u[1] = (actual["battery"] + self.offsets["battery_mm"]) * 1e-3
-        if "roll_mass" in actual:
-            lateral = actual["roll_mass"] * 1e-3
-            u[2], u[3] = (lateral, 0.0) if self.lateral_battery else (0.0, lateral)
-        if "wingtip" in actual:
-            u[4] = math.radians(actual["wingtip"])
+        lateral = actual.get("roll_mass", 0.0)
+        self.u_in[:] = dyn.kernel_inputs(actual.get("pump", 0.0) + self.offsets["pump_cc"],
+                                         actual.get("battery", 0.0) + self.offsets["battery_mm"],
+                                         battery_y_mm=lateral if self.lateral_battery else 0.0,
+                                         roll_mass_mm=0.0 if self.lateral_battery else lateral,
+                                         wingtip_deg=actual.get("wingtip", 0.0))
 
     def _earth_velocity(self) -> np.ndarray:
-        R = dyn.rotation(self.x[3], self.x[4], self.x[5])
+        R = rotation(self.x[3], self.x[4], self.x[5])
         cn, ce = dyn.water_current(self.params, self.prof, self.dz, max(self.x[2], 0.0))
         return R @ self.x[6:9] + np.array([cn, ce, 0.0])
 
@@ -170,12 +172,12 @@ class Simulator:
 
     def state(self) -> VehicleState:
         x = self.x
-        R = dyn.rotation(x[3], x[4], x[5])
+        R = rotation(x[3], x[4], x[5])
         vel = self._earth_velocity()
         ant = self.vehicle.antenna_position
         return VehicleState(
             t=self.t, north_m=x[0], east_m=x[1], depth_m=x[2], roll_rad=x[3], pitch_rad=x[4],
-            heading_rad=x[5] % (2 * math.pi), u_mps=x[6], v_mps=x[7], w_mps=x[8], p_radps=x[9],
+            heading_rad=wrap_2pi(x[5]), u_mps=x[6], v_mps=x[7], w_mps=x[8], p_radps=x[9],
             q_radps=x[10], r_radps=x[11], vel_north_mps=vel[0], vel_east_mps=vel[1], vel_down_mps=vel[2],
             specific_force_body=self._specific_force_now(R, vel), on_seabed=self.on_seabed,
             antenna_depth_m=float(x[2] + R[2] @ ant),
@@ -186,7 +188,7 @@ class Simulator:
         dt = self.t - self._accel_t
         if dt > 0:
             acc = (vel - self._vel_earth) / dt
-            self._specific_force = R.T @ (acc - np.array([0.0, 0.0, self.params[dyn.G]]))
+            self._specific_force = R.T @ (acc - np.array([0.0, 0.0, self.params[dyn.Param.G]]))
             self._vel_earth = vel
             self._accel_t = self.t
         return self._specific_force

@@ -188,7 +188,8 @@ def test_indexes_statistics_and_crcs_are_valid(tmp_path, compression):
         ids = {ch.topic: ch.id for ch in summary.channels.values()}
         assert dict(stats.channel_message_counts) == {ids["/glider/depth"]: 50, ids["/glider/imu"]: 50,
                                                       ids["/glider/odom"]: 29}
-        assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
+        expected = "" if compression == "none" else compression
+        assert {c.compression for c in summary.chunk_indexes} == {expected}
         for topic in ids:
             got = [m.log_time for _s, _c, m in reader.iter_messages(topics=[topic])]
             assert got == [t for tp, t in sent if tp == topic]
@@ -196,7 +197,8 @@ def test_indexes_statistics_and_crcs_are_valid(tmp_path, compression):
         window = [m.log_time for _s, _c, m in reader.iter_messages(starting_at=9 * S, ending_before=10 * S)]
         assert window and min(window) >= 9 * S and max(window) < 10 * S
     with open(w.path, "rb") as f:
-        scanned = [(c.topic, m.log_time) for _s, c, m in NonSeekingReader(f, validate_crcs=True).iter_messages()]
+        reader = NonSeekingReader(f, validate_crcs=True)
+        scanned = [(c.topic, m.log_time) for _s, c, m in reader.iter_messages()]
     assert scanned == sent
 
 

@@ -107,6 +107,7 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
+
     from glider_msgs_py import convert, names
     domain = 42
     proc = subprocess.Popen([sys.executable, "-m", "glider_sim.nodes.actuator_node", "pump", "--ros-args",
@@ -119,7 +120,8 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
         cmd = client.node.create_publisher(Float64, "/glider/pump/cmd", qos)
         clock = client.node.create_publisher(Clock, names.CLOCK, qos)
         client.node.create_subscription(JointState, names.ACTUATORS, lambda m: joints.append(m), qos)
-        assert client.spin(30, until=lambda: cmd.get_subscription_count() > 0 and clock.get_subscription_count() > 0)
+        assert client.spin(30, until=lambda: cmd.get_subscription_count() > 0
+                           and clock.get_subscription_count() > 0)
         t = [0.0]
 
         def tick(n):
@@ -165,7 +167,8 @@ def test_wrongly_typed_params_yaml_is_refused_naming_parameter_and_file(tmp_path
     assert "real_time_factor" in proc.stderr and "graph.params.yaml" in proc.stderr
     bad.write_text(params_file(tmp_path).read_text().replace(str(YO), str(tmp_path / "missing.yaml")))
     proc = subprocess.run([sys.executable, "-m", "glider_sim.nodes.schedule_node", "--ros-args",
-                           "--params-file", str(bad)], env=ros_env(43), capture_output=True, text=True, timeout=60)
+                           "--params-file", str(bad)], env=ros_env(43), capture_output=True, text=True,
+                          timeout=60)
     assert proc.returncode == 2 and "missing.yaml" in proc.stderr
 
 
@@ -222,14 +225,16 @@ def assert_matches_engine(bag):
 def test_multi_process_graph_bag_decodes_and_matches_engine(multi_process_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
+
     from glider_msgs_py.bag import read_metadata
     counts = {}
     with open(next(multi_process_bag.glob("*.mcap")), "rb") as fh:
-        for schema, channel, message, decoded in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    for topic in ("/clock", "/glider/odom", "/glider/imu", "/glider/depth", "/glider/pressure", "/glider/altimeter",
-                  "/glider/actuators", "/glider/power", "/glider/status", "/glider/pump/cmd", "/glider/battery/cmd",
-                  "/glider/mission/state"):
+    for topic in ("/clock", "/glider/odom", "/glider/imu", "/glider/depth", "/glider/pressure",
+                  "/glider/altimeter", "/glider/actuators", "/glider/power", "/glider/status",
+                  "/glider/pump/cmd", "/glider/battery/cmd", "/glider/mission/state"):
         assert counts.get(topic, 0) > 0, topic
     meta = read_metadata(multi_process_bag)
     assert meta["message_count"] == sum(counts.values())           # SIGINT left a complete bag
@@ -238,7 +243,7 @@ def test_multi_process_graph_bag_decodes_and_matches_engine(multi_process_bag):
 
 def actuator_nodes(scenario_path=YO) -> int:
     from glider_sim.scenario import load_scenario
-    return len(load_scenario(scenario_path).vehicle.raw["actuators"])
+    return len(load_scenario(scenario_path).vehicle.actuators)
 
 
 def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
@@ -284,7 +289,8 @@ def test_real_time_factor_paces_the_graph(tmp_path):
     path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
     result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
     assert all(code == 0 for code in result["exit_codes"].values()), result
-    sim_s = max(stamp_ns(d) for topic, _, _, d in read_bag(tmp_path / "bag") if topic == "/glider/tick_ack") / 1e9
+    acks = [stamp_ns(d) for topic, _, _, d in read_bag(tmp_path / "bag") if topic == "/glider/tick_ack"]
+    sim_s = max(acks) / 1e9
     assert sim_s > 1000
     assert sim_s / 50 <= result["wall_s"] <= sim_s / 50 + 60
     assert lockstep_gaps(tmp_path / "bag", actuators=actuator_nodes()) == {}
@@ -298,8 +304,9 @@ def test_single_process_graph_matches_engine(tmp_path):
 
 
 def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
-    from std_msgs.msg import Float64
     from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64
+
     from glider_msgs_py import names
     from glider_msgs_py.bag import decode_bag
     recorded = [(m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)
@@ -355,7 +362,8 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
                                                                   env={"ROS_DOMAIN_ID": str(domain)})))
     client = RosClient(domain)
     clock = []
-    client.node.create_subscription(Clock, names.CLOCK, lambda m: clock.append(m.clock.sec), names.reliable_qos())
+    client.node.create_subscription(Clock, names.CLOCK, lambda m: clock.append(m.clock.sec),
+                                    names.reliable_qos())
     runner.start()
     recorder = None
     try:

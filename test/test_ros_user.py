@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from test_graph_ros import RosClient
 
 pytestmark = pytest.mark.ros
@@ -174,7 +173,8 @@ def test_dynamics_node_alone_says_what_it_waits_for_then_simulates(terminal):
 
 @pytest.mark.parametrize("terminal", [83], indirect=True)
 def test_a_missing_scenario_names_the_folders_searched(terminal):
-    proc = terminal.run("pump_node", "--ros-args", "--params-file", str(PARAMS), "-p", "scenario:=nowhere.yaml")
+    proc = terminal.run("pump_node", "--ros-args", "--params-file", str(PARAMS),
+                        "-p", "scenario:=nowhere.yaml")
     assert proc.wait(60) == 2
     log = terminal.log("pump_node")
     assert "nowhere.yaml" in log and "not found; searched" in log

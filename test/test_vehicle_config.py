@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from glider_sim import dynamics as dyn
-from glider_sim.actuators import actuators_from_config
+from glider_sim.actuators import build_actuators
 from glider_sim.config import ConfigError
 from glider_sim.simulator import Simulator
 from glider_sim.vehicle import config_path, load_vehicle
@@ -70,13 +70,15 @@ def test_pump_in_simulation_moves_at_the_configured_rate(tsukuyomi):
 def test_parameters_reach_the_kernel(tsukuyomi, raw):
     P = tsukuyomi.param_vector()
     masses = raw["masses"]
-    total = masses["hull"]["mass_kg"] + sum(m["mass_kg"] for m in masses["fixed"]) + masses["battery"]["mass_kg"]
-    assert total == 150.0 and P[dyn.MASS] == total
-    assert P[dyn.V0] == pytest.approx(total / raw["reference_density_kgm3"])
-    assert P[dyn.KD0] == raw["hydrodynamics"]["K_D0"] and P[dyn.KL] == raw["hydrodynamics"]["K_L"]
-    assert P[dyn.MF2] == raw["added_mass"]["sway_kg"]
-    assert P[dyn.MP] == masses["battery"]["mass_kg"] and P[dyn.MT] == 0.0   # no separate roll mass
-    assert P[dyn.REST_CLEAR] == raw["seabed_contact"]["rest_clearance_m"]
+    total = (masses["hull"]["mass_kg"] + sum(m["mass_kg"] for m in masses["fixed"])
+             + masses["battery"]["mass_kg"])
+    assert total == 150.0 and P[dyn.Param.MASS] == total
+    assert P[dyn.Param.V0] == pytest.approx(total / raw["reference_density_kgm3"])
+    assert P[dyn.Param.KD0] == raw["hydrodynamics"]["K_D0"] and P[dyn.Param.KL] == raw["hydrodynamics"]["K_L"]
+    assert P[dyn.Param.MF2] == raw["added_mass"]["sway_kg"]
+    assert P[dyn.Param.MP] == masses["battery"]["mass_kg"]
+    assert P[dyn.Param.MT] == 0.0                                   # no separate roll mass
+    assert P[dyn.Param.REST_CLEAR] == raw["seabed_contact"]["rest_clearance_m"]
     assert tsukuyomi.battery_mm_for_cg_shift(5.0) == pytest.approx(30.0)
 
 
@@ -147,6 +149,6 @@ def test_top_level_not_a_mapping(tmp_path):
 def test_shipped_vehicles_load(raw):
     for path in (TSUKUYOMI, ZHOU):
         v = load_vehicle(path)
-        acts = actuators_from_config(v.actuator_section())
+        acts = build_actuators(v)
         assert {"pump", "battery", "roll_mass"} <= set(acts)
-    assert "wingtip" in actuators_from_config(load_vehicle(ZHOU).actuator_section())
+    assert "wingtip" in build_actuators(load_vehicle(ZHOU))

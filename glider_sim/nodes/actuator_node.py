@@ -26,16 +26,13 @@ from glider_sim.nodes.readiness import publishers_matched
 class ActuatorNode(Node):
     def __init__(self, actuator: str):
         super().__init__(f"{actuator}_node", parameter_overrides=SIM_TIME)
-        from glider_sim.actuators import actuators_from_config
-        from glider_sim.effects import EffectTargets, apply_effects, parse_effects
+        from glider_sim.actuators import build_actuators
         scenario = scenario_parameter(self)
         vehicle = scenario.vehicle
-        acts = actuators_from_config(vehicle.actuator_section())
+        acts = build_actuators(vehicle)
         if actuator not in acts:
             raise ValueError(f"vehicle {vehicle.source} has no '{actuator}' actuator")
         self.act = acts[actuator]
-        effects = {k: v for k, v in parse_effects(vehicle.effects_section()).items() if k == "wingtip_missed_steps"}
-        apply_effects(effects, EffectTargets(vehicle.param_vector(), None, acts))
         self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
         self.name = actuator
         cmd_topic, _, unit = names.ACTUATOR_TOPICS[actuator]
@@ -75,7 +72,8 @@ class ActuatorNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         if not self.matched:               # answer no tick before every reader (recorder too) is matched
-            self.matched = publishers_matched(self, {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}, {})
+            publishers = {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}
+            self.matched = publishers_matched(self, publishers, {})
             if not self.matched:
                 return                     # dynamics_node repeats the first /clock until all answer
         t = convert.from_stamp(msg.clock)
@@ -95,4 +93,5 @@ wingtip_main = _main("wingtip")
 roll_mass_main = _main("roll_mass")
 
 if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump")(sys.argv))
+    actuator = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump"
+    sys.exit(_main(actuator)(sys.argv))

@@ -151,8 +151,8 @@ class ActuatorReporter:
         act = self.act
         joints, positions, velocities = [self.joint], [act.position], [act.velocity]
         efforts = [pressure_pa * self.piston_area]               # hydraulic load [N] (pump only)
-        if self.name == "wingtip":
-            joints.append("wingtip_actual_deg")
+        if self.name == "wingtip":                                # open loop: the true deflection too
+            joints.append(convert.actual_joint(self.joint))
             positions.append(act.actual)
             velocities.append(act.velocity)
             efforts.append(0.0)

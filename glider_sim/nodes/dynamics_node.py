@@ -19,7 +19,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock as Clock_, ClockType
+from rclpy.clock import Clock as Clock_
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix, Range
@@ -27,8 +28,16 @@ from std_msgs.msg import Float64, Header
 
 from glider_msgs_py import convert, names
 from glider_sim import lockstep
-from glider_sim.nodes.common import (RECORD_DEPTH, RECORDER_WINDOW_TICKS, SIM_TIME, ActuatorReporter,
-                                     declare, params_file_list, run_nodes, scenario_parameter)
+from glider_sim.nodes.common import (
+    RECORD_DEPTH,
+    RECORDER_WINDOW_TICKS,
+    SIM_TIME,
+    ActuatorReporter,
+    declare,
+    params_file_list,
+    run_nodes,
+    scenario_parameter,
+)
 from glider_sim.scenario import antenna_out
 
 SENSOR_TOPICS = ((names.ODOM, Odometry), (names.PRESSURE, FluidPressure), (names.DEPTH, Float64),
@@ -70,22 +79,23 @@ class SimulatedVehicle:
 
     def _on_joints(self, msg: JointState) -> None:
         t = convert.from_stamp(msg.header.stamp)
-        for joint, (position, _, _) in convert.joints_from_joint_state(msg).items():
-            name = joint.rsplit("_", 1)[0]
-            if name in self.reporters or not math.isfinite(position):
-                continue                            # our own report, or a bad one
-            if joint == "wingtip_actual_deg":
-                self.actual["wingtip"] = position
-            elif name in self.sim.actuators:
-                if name != "wingtip":
-                    self.actual[name] = position
-                self.node.protocol.reported_at(self.key(name), t)
+        reported, actual = convert.actuator_positions(msg)
+        for name, position in actual.items():       # the true position, where it differs (wingtip)
+            if name not in self.reporters and math.isfinite(position):
+                self.actual[name] = position
+        for name, position in reported.items():
+            if name in self.reporters or name not in self.sim.actuators or not math.isfinite(position):
+                continue                            # our own report, another vehicle's, or a bad one
+            if name not in actual:
+                self.actual[name] = position
+            self.node.protocol.reported_at(self.key(name), t)
         self.node.advance()
 
     def _on_drop_weight(self, msg: Float64) -> None:
         try:
             self.sim.drop_weight(float(msg.data))
-            self.node.get_logger().warning(f"{self.ns}: t = {self.sim.t:.0f} s: drop weight of {msg.data} kg released")
+            self.node.get_logger().warning(f"{self.ns}: t = {self.sim.t:.0f} s: drop weight of "
+                                           f"{msg.data} kg released")
         except ValueError as exc:
             self.node.get_logger().warning(f"{self.ns}: ignoring drop weight command: {exc}")
 
@@ -97,7 +107,8 @@ class SimulatedVehicle:
             self.node.get_logger().warning(f"{self.ns}/{name}: rejected command {msg.data!r}: {exc}")
             return
         if self.sim.actuators[name].last_command_clamped:
-            self.node.get_logger().warning(f"{self.ns}/{name}: command {msg.data} out of range: clamped to {accepted}")
+            self.node.get_logger().warning(f"{self.ns}/{name}: command {msg.data} out of range: "
+                                           f"clamped to {accepted}")
 
     def run_internally(self, actuators) -> None:
         """Take over actuators whose nodes are absent: their commands, reports and power."""
@@ -139,10 +150,12 @@ class SimulatedVehicle:
         state = sim.state()
         status = DiagnosticStatus(name="glider/dynamics", level=DiagnosticStatus.OK, message="running")
         values = {"depth_m": state.depth_m, "on_seabed": sim.on_seabed, "antenna_out": antenna_out(sim),
-                  "touchdowns": int(sim.info[0]), "touchdown_vertical_speed_mps": sim.touchdown_vertical_speed,
+                  "touchdowns": int(sim.info[0]),
+                  "touchdown_vertical_speed_mps": sim.touchdown_vertical_speed,
                   "speed_mps": state.speed_through_water_mps}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        messages = [(names.STATUS, DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))]
+        header = Header(stamp=convert.to_stamp(t))
+        messages = [(names.STATUS, DiagnosticArray(header=header, status=[status]))]
         if reading["gps"] is not None:                  # before the depth, IMU and altimeter that
             messages.append((names.GPS_FIX, convert.navsatfix(reading["gps"], t)))   # end a mission tick
         messages += [(names.DEPTH, convert.depth(reading)),
@@ -191,7 +204,8 @@ class DynamicsNode(Node):
     def __init__(self):
         super().__init__("dynamics_node", parameter_overrides=SIM_TIME)
         self.pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
-        self.vehicles = [SimulatedVehicle(self, ns, scenario, prefix) for ns, scenario, prefix in self._fleet()]
+        self.vehicles = [SimulatedVehicle(self, ns, scenario, prefix)
+                         for ns, scenario, prefix in self._fleet()]
         first = self.vehicles[0].sim
         dt = self._number("dt", self.dt_default, positive=True)
         duration = self._number("duration_s", 0.0)

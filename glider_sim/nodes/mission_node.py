@@ -39,7 +39,8 @@ class MissionNode(Node):
         from glider_control.mission import MissionController
         self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
         cfg = self.mission.config
-        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=declare(self, "autostart", True))
+        self.ctl = MissionController(cfg, self.mission.scenario.vehicle,
+                                     autostart=declare(self, "autostart", True))
         for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
             value = getattr(cfg, field)                     # from the first surfacing on
             given = declare(self, param, int(value) if field == "cycles" else float(value))
@@ -48,7 +49,8 @@ class MissionNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
-        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos) for a in self.ctl.fitted}
+        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
+                    for a in self.ctl.fitted}
         self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
         self.state_pub = self.create_publisher(String, names.MISSION_STATE,      # latched
                                                names.latched_qos(names.STATE_HISTORY))
@@ -105,7 +107,8 @@ class MissionNode(Node):
 
     def _on_altimeter(self, msg: Range) -> None:
         r = float(msg.range)
-        self.altitude = r if math.isfinite(r) and 0.0 <= r <= msg.max_range else math.nan   # REP-117: inf = no echo
+        # REP-117: +inf = no echo
+        self.altitude = r if math.isfinite(r) and 0.0 <= r <= msg.max_range else math.nan
         self.alt_t = convert.from_stamp(msg.header.stamp)
         self._try_tick()
 
@@ -114,9 +117,9 @@ class MissionNode(Node):
             self.fix = (float(msg.latitude), float(msg.longitude))
 
     def _on_joints(self, msg: JointState) -> None:
-        for joint, (position, _, _) in convert.joints_from_joint_state(msg).items():
-            name = joint.rsplit("_", 1)[0]
-            if name in self.ctl.fitted and joint != "wingtip_actual_deg" and math.isfinite(position):
+        reported, _ = convert.actuator_positions(msg)
+        for name, position in reported.items():
+            if name in self.ctl.fitted and math.isfinite(position):
                 self.positions[name] = position
 
     def _on_power(self, msg: DiagnosticArray) -> None:
@@ -139,8 +142,7 @@ class MissionNode(Node):
         return SetParametersResult(successful=True)
 
     def _trigger(self, handler, response):
-        response.message = handler()
-        response.success = not response.message.startswith(("nothing", "already"))
+        response.success, response.message = handler()
         self.get_logger().info(f"service: {response.message}")
         return response
 
@@ -194,7 +196,8 @@ class MissionNode(Node):
         ctl, text = self.ctl, self._state_text()
         self.next_diagnostics = t + DIAGNOSTICS_PERIOD_S
         level = DiagnosticStatus.ERROR if ctl.reason else DiagnosticStatus.OK
-        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node", message=text,
+        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
+                                  message=text,
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
         self.diag_pub.publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
 

@@ -16,6 +16,7 @@ def publishers_matched(node, publishers: dict, required: dict[str, str]) -> bool
             return False
     if names.RECORDER_READER in node.get_node_names():
         for topic in publishers:
-            if not any(i.node_name == names.RECORDER_READER for i in node.get_subscriptions_info_by_topic(topic)):
+            infos = node.get_subscriptions_info_by_topic(topic)
+            if not any(i.node_name == names.RECORDER_READER for i in infos):
                 return False
     return True

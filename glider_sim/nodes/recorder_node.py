@@ -42,7 +42,6 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-
 from std_msgs.msg import Header
 
 from glider_msgs_py.bag import BagWriter, message_class, stamp_ns, starts_with_stamp
