@@ -1,0 +1,108 @@
+# Teledyne Slocum G2 shallow (200 m) glider with its rudder, parameterised on comet (Helmholtz-Zentrum
+# Hereon), North Sea, August 2019 (shared/data/slocum/comet2019). Every number says where it comes from:
+#   [gf]     gliderflight's Slocum parameterisation, Merckelbach, Berger, Krahmann, Dengler, Carpenter 2019,
+#            "A dynamic flight model for Slocum gliders and implications for turbulence microstructure
+#            measurements", JTECH 36 (S = 0.1 m^2, AR 7, sweep 43 deg, a_h 3.8 /rad, e 0.8, Cd1_hull 9.7,
+#            eps 5e-10 /Pa; the formulas a_w(AR, sweep) and Cd1 of gliderflight's ModelParameters).
+#   [peer]   the peer's glidertrim calibration of comet, comet2019/spiral/trim_results.txt (mg 73.3 kg,
+#            Vg 0.071556 m^3, Cd0 0.1699, tan(pitch) = T1*dV + T2*battpos + T3, T1 2013 /m^3,
+#            T2 -24.26 /m with glidertrim's 2.56 cm per inch, T3 0.2529).
+#   [data]   measured on the three full-resolution comet 2019 segments, docs/slocum_g2/results/*.md.
+#   [zhou]   Zhou 2012 (shared/reference/seed003_zhou.md), Slocum shallow masses and coefficients.
+#   [gs]     glidersim (L. Merckelbach, the peer's Slocum simulator): SlocumShallow100Hardware, FinModel.
+#   [derived] computed from the above in docs/slocum_g2/scripts/derive_vehicle.py (see derivation.md).
+#   [estimate] an engineering estimate; its uncertainty is in the priors sidecar.
+# The derivation of every value: docs/slocum_g2/derivation.md. Priors for calibration: the sidecar
+# slocum_g2_shallow.priors.yaml (the loader refuses unknown top-level keys, so `priors:` and `rudder:`
+# cannot live in this file yet; the rudder block is at the end of this file as a commented block and
+# in the sidecar).
+# Body frame FRD with the origin at the centre of buoyancy; positions in metres.
+# Actuator zero points. pump_cc = m_ballast_pumped (+ buoyant), 1:1. battery_mm is, as everywhere in glider_sim,
+# the offset from the battery's neutral position (CG under the CB): battery_mm = 25.4 * (m_battpos - 0.4073),
+# m_battpos in inches (+ forward). 0.4073 in is where the peer's relation levels the glider at zero pumped
+# volume (T3 / |T2|, glidertrim units); comet flew every yo at 0.405 in (yo10.ma). The data loader must apply
+# this offset (a calibratable prior in the sidecar: issue 10's "battery neutral position").
+name: slocum_g2_shallow
+description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered (rudder block pending engine support)
+reference_density_kgm3: 1024.0     # [data] median in-situ density of the three comet 2019 segments (TEOS-10 from the CTD), 1023.5-1024.6
+neutral_volume_m3: 0.071556        # [peer] Vg at m_ballast_pumped = 0 and zero pressure (our fit on these files: 0.071544-0.071577)
+max_depth_m: 200.0                 # G2 shallow depth rating (Teledyne "200 m" class)
+hull:
+  length_m: 2.0                    # [derived] equivalent cylinder: Vg / (pi r^2) = 2.01 m; comet is longer than a 1.5 m
+                                   # standard G2 (extended bay; mg 73.3 kg), see derivation.md §2
+  diameter_m: 0.213                # Slocum hull diameter 21.3 cm (Teledyne; also [zhou] estimate)
+masses:                            # total 73.3 kg = [peer] mg
+  hull: {mass_kg: 55.9, position_m: [0, 0, 0],           # [derived] 73.3 - 9.4 - 8.0, stationary mass at the CB
+         inertia_kgm2: [0.3, 15.0, 15.0]}                 # [estimate] ~80 % of a uniform 55.9 kg cylinder, 2.0 m x 0.213 m
+  fixed:
+    # [derived] aft battery / ballast lead that sets the CG: z = fm_z/8 kg with fm_z = m_b/|T2| = 0.3844 kg m
+    # (BG = 5.24 mm); x puts the CG under the CB with the battery at neutral (m_battpos 0.4073 in, from T3)
+    - {name: aft_battery_and_ballast, mass_kg: 8.0, position_m: [-0.48216, 0.0, 0.048056]}
+  battery: {mass_kg: 9.4, neutral_position_m: [0.41034, 0, 0]}   # [zhou] 9.4 kg pitch battery (Table 2.2); 0.40 m at
+                                                                 # m_battpos = 0 is an [estimate] (only fm_x matters), + 10.34 mm
+added_mass:
+  surge_kg: 14.7                   # [gf] k1 = 0.20 of mg (gliderflight DynamicGliderModel default)
+  sway_kg: 58.0                    # [estimate] 0.86 x heave, Zhou's sway/heave ratio 60/70 [zhou]
+  heave_kg: 67.4                   # [gf] k2 = 0.92 of mg
+  roll_kgm2: 0.6                   # [estimate] wing strip theory rho pi c^2/4 b^3/12, c = 0.12 m, b = 0.84 m (S 0.1, AR 7)
+  pitch_kgm2: 14.0                 # [estimate] prolate spheroid k' m (a^2 + b^2)/5, a = 1.0 m, k' = 0.9
+  yaw_kgm2: 15.0                   # [estimate] as pitch, plus the vertical fin at x = -1 m
+hydrodynamics:                     # K = 1/2 rho S C with rho = 1024 kg/m^3, S = 0.1 m^2 [gf]
+  K_D0: 8.700      # [peer] Cd0 0.1699 (our fit on these August files: 0.189-0.201, see priors)
+  K_D: 537.2       # [gf] Cd1 = a_w^2/(pi e AR) + 9.7 = 0.793 + 9.7 = 10.49 /rad^2
+  K_beta: -238.0   # [estimate] side force opposing sideslip: hull a_h 3.8 /rad (-194.6) + vertical fin 0.025 m^2 x 3.4 /rad (-43.5)
+  K_L0: 0.0        # symmetric wing and hull [gf]
+  K_L: 385.8       # [gf] a_w + a_h = 3.734 + 3.8 = 7.534 /rad; a_w = 2 pi AR/(2 + sqrt(AR^2 (1 + tan^2 43deg) + 4))
+  K_MR: -20.0      # [estimate] roll moment from sideslip: fin above the axis (-7) plus the 43 deg wing sweep
+  K_q1: -20.0      # [zhou] roll damping; wing strip theory gives -17 at 0.33 m/s
+  K_M0: 0.0        # symmetric body (the data show no dive/climb pitch asymmetry beyond 0.5 deg in 154/156)
+  K_M: -70.8       # [derived] reproduces T1 = 2013 /m^3 in the 6-DOF steady glide with the pump at 0.71 m
+                   # (derive_vehicle.py); the pitch data identify only the pump arm and K_M together
+  K_q2: -100.0     # [estimate] pitch damping; Zhou -60 for a 1.5 m hull, slender-body scaling gives ~-150 at 2 m
+  K_MY: 83.0       # [estimate] yaw moment from sideslip: fin 0.025 m^2 at x = -1.0 m (+43.5) + hull side force at x = -0.2 m (+39)
+  K_q3: -400.0     # [derived] yaw damping that, with the rudder block below, reproduces the measured spiral (derive_vehicle.py)
+  K_pp: 0.5        # [zhou]-like quadratic damping, only matters near zero speed
+  K_qq: 4.0        # [estimate] twice Zhou's 2.0 for the longer hull
+  K_rr: 4.0        # [estimate]
+pump_position_m: [0.71, 0.0, 0.0]  # [zhou] Table 2.2: the nose piston at 71 cm from the CB (same nose module on the G2)
+antenna_position_m: [-1.15, 0.0, -0.40]   # [estimate] GPS/Iridium antenna in the tail fin
+seabed_contact:
+  rest_clearance_m: 0.1065         # hull radius
+  static_friction: 0.5             # [estimate]
+  kinetic_friction: 0.4            # [estimate]
+surface:
+  heave_damping_ns_per_m: 1550.0   # [estimate] critical: 2 sqrt(rho g L D (m + m_f3)) = 1552
+  roll_pitch_damping_nms: 500.0    # [estimate] ~critical for the waterplane pitch stiffness rho g D L^3/12 = 1430 N m/rad
+actuators:
+  pump:                            # G2 shallow piston pump in the nose, pump_cc = m_ballast_pumped
+    min_cc: -233.0                 # [data] c_ballast_pumped clips the yo's -1000/+1000 to -233/+233 in all three files
+    max_cc: 233.0                  #        (m_ballast_pumped reaches -231.4/+230.9); glidersim uses +-233 too [gs]
+    piston_area_m2: 0.0035         # [estimate] 67 mm bore; only the rates below are measured
+    pump_displacement_m3_per_rev: 4.38e-6    # [data] D*omega/2pi = 43.8 cc/s: out-rate extrapolated to 0 m = in-rate at 0-2 m
+    motor_speed_rad_s: 62.83
+    leak_coeff_m3_per_s_per_pa: 2.3e-11      # [data] out-rate 35.5 cc/s at 35-36 m, 34.3 cc/s at 40.7 m (m_ballast_pumped_vel)
+    retract_quartic: [0.0, 0.0, 0.0, 0.0, 0.012514]   # [data] 43.8 cc/s in-rate near the surface / piston area (no depth data)
+    motor_efficiency: 0.5          # [estimate]
+    valve_power_w: 10.0            # [estimate] the shallow piston is motor-driven both ways
+    deadband_cc: 2.0               # [data] m_ballast_pumped settles within ~2.5 cc of c_ballast_pumped (231 vs 233)
+  battery:                         # lead-screw pitch battery, battery_mm = 25.4 * (m_battpos - 0.4073) (+ forward)
+    min_mm: -41.08                 # [estimate] m_battpos -1.21 in, symmetric to the max (never commanded in these files)
+    max_mm: 20.39                  # [data] m_battpos 1.21 in: c_battpos saturates there (surface pitch servo) in all three files
+    motor_speed_rad_s: 62.83
+    screw_lead_m: 0.001
+    gear_ratio: 2.94               # [data] -> 3.40 mm/s = 0.134 in/s, the 90th percentile of |d m_battpos/dt| while moving
+    motor_power_w: 2.0             # [estimate]
+    deadband_mm: 0.5               # [data] m_battpos sits within 0.02 in (0.5 mm) of c_battpos
+effects:
+  hull_compressibility: {epsilon_per_pa: 5.0e-10}   # [gf] [peer] (5e-10 /Pa; Vg is defined with it). NB glider-sim steady
+                                                     # and the gap workflow's baseline evaluate the vehicle with effects off
+# ---------------------------------------------------------------------------------------------------------
+# rudder: PENDING ENGINE SUPPORT. The schema has no rudder, so the block lives in slocum_g2_shallow.priors.yaml
+# (`rudder:`), with these values. Model and equations: docs/slocum_g2/derivation.md §5.
+#   input m_fin [rad], + turns to starboard (spiral.mi set_heading doc: "C_FIN(rad), >0 turns to stbd")
+#   area 0.012 m^2 [estimate]; effective aspect ratio 3 [estimate]; lift slope 3.363 /rad [derived];
+#   centre of pressure (-1.0, 0, -0.17) m [estimate]; stall 20 deg [estimate]; limits +-0.45 rad [gs];
+#   autopilot limit +-0.23 rad [data]; slew >= 0.053 rad/s, 0.06 used [data]; deadband 0.035 rad [gs];
+#   measured turn-rate gain r = 0.473 U^2 delta (rad/s) [data]; heading-rate lag ~15 s [data].
+# With the rudder the file's K_q3 = -400 gives a small-deflection gain of 0.36 (dive) / 0.47 (climb) against the
+# measured 0.47 (derive_vehicle.py); the roll-induced turn of comet is not reproduced (derivation.md §5.4).
