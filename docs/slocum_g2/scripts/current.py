@@ -110,7 +110,7 @@ def main() -> None:
             se = np.sqrt(np.diag(cov))
             results.append((s.name, label, c, c_uw, se, dist, float(np.mean(uh[uw]))))
     L += ["", "## Per-dive current", "",
-          "| segment | through-water speed | mean u_h underwater (m/s) | through-water travel (m) | current east ± σ | "
+          "| segment | through-water speed | mean u_h underwater (m/s) | net through-water displacement ‖D‖ (m) | current east ± σ | "
           "north ± σ | underwater-only east, north |", "|---|---|---|---|---|---|---|"]
     for name, label, c, c_uw, se, dist, um in results:
         L.append(f"| {name} | {label} | {um:.3f} | {dist:.0f} | {c[0]:+.3f} ± {se[0]:.3f} | {c[1]:+.3f} ± {se[1]:.3f} | "
