@@ -24,7 +24,7 @@
 # this offset (a calibratable prior in the sidecar: issue 10's "battery neutral position").
 name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered (rudder block pending engine support)
-reference_density_kgm3: 1024.0     # [data] median in-situ density of the three comet 2019 segments (TEOS-10 from the CTD), 1023.5-1024.6
+reference_density_kgm3: 1024.0     # [data] median in-situ density of the three comet 2019 segments, 1024.06 (TEOS-10 from the CTD; 1023.8-1025.0)
 neutral_volume_m3: 0.071556        # [peer] Vg at m_ballast_pumped = 0 and zero pressure (our fit on these files: 0.071544-0.071577)
 max_depth_m: 200.0                 # G2 shallow depth rating (Teledyne "200 m" class)
 hull:

@@ -73,7 +73,17 @@ def main() -> None:
                    f"({', '.join(f'{s.t[b - 1] - s.t[a]:.0f}' for a, b in surf)}) | {len(dives)} | {len(climbs)} | "
                    f"{min(bottoms):.1f}-{max(bottoms):.1f}; {min(tops):.1f}-{max(tops):.1f} | {np.median(dd):.0f} | "
                    f"{np.median(dc):.0f} | {wd:+.3f} / {wc:+.3f} |")
-    out.append("")
+    out += ["", "## In-situ density from the CTD (TEOS-10, below 1 dbar)", "",
+            "| segment | min | median | max | temperature range °C |", "|---|---|---|---|---|"]
+    allrho = []
+    for name in comet.SEGMENTS:
+        tc, p, temp, cond, rho = comet.load(name).ctd
+        m = p > 1.0
+        allrho.append(rho[m])
+        out.append(f"| {name} | {rho[m].min():.2f} | {np.median(rho[m]):.2f} | {rho[m].max():.2f} | "
+                   f"{temp.min():.2f}-{temp.max():.2f} |")
+    a = np.concatenate(allrho)
+    out += [f"| all three | {a.min():.2f} | {np.median(a):.2f} | {a.max():.2f} | |", ""]
     p = comet.write_result("inventory.md", "\n".join(out) + "\n")
     print("\n".join(out))
     print(f"\nwrote {p}")
