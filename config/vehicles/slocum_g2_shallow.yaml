@@ -26,11 +26,11 @@ name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered (rudder block pending engine support)
 reference_density_kgm3: 1024.0     # [data] median in-situ density of the three comet 2019 segments, 1024.06 (TEOS-10 from the CTD; 1023.8-1025.0)
 neutral_volume_m3: 0.071556        # [peer] Vg at m_ballast_pumped = 0 and zero pressure (our fit on these files: 0.071544-0.071577)
-max_depth_m: 200.0                 # G2 shallow depth rating (Teledyne "200 m" class)
+max_depth_m: 200.0                 # G2 shallow depth rating, 200 m (issue 10)
 hull:
   length_m: 2.0                    # [derived] equivalent cylinder: Vg / (pi r^2) = 2.01 m; comet is longer than a 1.5 m
                                    # standard G2 (extended bay; mg 73.3 kg), see derivation.md §2
-  diameter_m: 0.213                # Slocum hull diameter 21.3 cm (Teledyne; also [zhou] estimate)
+  diameter_m: 0.213                # [estimate] Slocum hull diameter as in slocum_zhou.yaml; bco-dmo's G2 page gives 22 cm
 masses:                            # total 73.3 kg = [peer] mg
   hull: {mass_kg: 55.9, position_m: [0, 0, 0],           # [derived] 73.3 - 9.4 - 8.0, stationary mass at the CB
          inertia_kgm2: [0.3, 15.0, 15.0]}                 # [estimate] ~80 % of a uniform 55.9 kg cylinder, 2.0 m x 0.213 m
@@ -60,7 +60,8 @@ hydrodynamics:                     # K = 1/2 rho S C with rho = 1024 kg/m^3, S =
                    # (derive_vehicle.py); the pitch data identify only the pump arm and K_M together
   K_q2: -100.0     # [estimate] pitch damping; Zhou -60 for a 1.5 m hull, slender-body scaling gives ~-150 at 2 m
   K_MY: 83.0       # [estimate] yaw moment from sideslip: fin 0.025 m^2 at x = -1.0 m (+43.5) + hull side force at x = -0.2 m (+39)
-  K_q3: -400.0     # [derived] yaw damping that, with the rudder block below, reproduces the measured spiral (derive_vehicle.py)
+  K_q3: -400.0     # [derived] with the proposed rudder (K_Ndelta 20.66), -K_Ndelta/K_q3 = 0.052 rad/s per rad = the measured
+                   # turn-rate gain 0.473 U^2 at 0.33 m/s (derivation.md §5.3); an estimate beyond that (prior: factor 1.6)
   K_pp: 0.5        # [zhou]-like quadratic damping, only matters near zero speed
   K_qq: 4.0        # [estimate] twice Zhou's 2.0 for the longer hull
   K_rr: 4.0        # [estimate]
