@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from glider_sim import dynamics as dyn
-from glider_sim.scenario import antenna_out
+from glider_sim.scenario import antenna_out, measured_row
 from glider_sim.simulator import REST_STRIDE_S, Simulator
 
 from .config import Mission
@@ -30,9 +30,10 @@ class Fault:
         return t >= self.t_s or depth >= self.depth_m
 
 
-def observe(sim: Simulator, sensors_lost: bool = False, leak: bool = False) -> Observation:
-    """The controller's view of the simulated vehicle."""
-    r = sim.sample_sensors()
+def observe(sim: Simulator, sensors_lost: bool = False, leak: bool = False,
+            reading: dict | None = None) -> Observation:
+    """The controller's view of the simulated vehicle (from `reading`, else a new sensor sample)."""
+    r = sim.sample_sensors() if reading is None else reading
     fix = (r["gps"]["lat_deg"], r["gps"]["lon_deg"]) if r["gps"] is not None else None
     nan = math.nan
     return Observation(t=sim.t, depth_m=nan if sensors_lost else r["depth_m"], pitch_rad=r["pitch_rad"],
@@ -45,7 +46,9 @@ class MissionRunner:
     """Steps the engine with the controller in the loop; keeps rows for plots and the summary."""
 
     def __init__(self, mission: Mission, faults: list[Fault] | tuple = (), autostart: bool = True,
-                 output_period_s: float | None = None):
+                 output_period_s: float | None = None, table_period_s: float | None = None):
+        """`table_period_s`: also keep the measured-data table (glider_sim.measured) of the sensor readings
+        the controller received, a row every table_period_s plus one at every GPS fix, in `table`."""
         sc = mission.scenario
         self.mission = mission
         self.sim = Simulator(sc.vehicle, sc.environment, seed=sc.seed)
@@ -58,6 +61,8 @@ class MissionRunner:
                 raise ValueError(f"unknown fault '{f.kind}' (known: {', '.join(FAULTS)})")
         self.period = output_period_s or sc.output_period_s
         self.rows: list[dict] = []
+        self.table_period_s = table_period_s
+        self.table: list[dict] = []
         self.touchdown_speeds: list[float] = []
 
     def _inject(self) -> tuple[bool, bool]:
@@ -81,11 +86,16 @@ class MissionRunner:
         sim, ctl = self.sim, self.controller
         dt = self.mission.scenario.dt_s
         t_end = max_duration_s or self.mission.scenario.duration_s
-        next_row = 0.0
+        next_row = next_table = 0.0
         touchdowns, landed_cycle = 0, -1
         while sim.t < t_end - 1e-9 and not ctl.done:
             lost, leak = self._inject()
-            commands = ctl.update(observe(sim, lost, leak))
+            reading = sim.sample_sensors()
+            commands = ctl.update(observe(sim, lost, leak, reading))
+            if self.table_period_s and (reading["gps"] is not None or sim.t >= next_table - 1e-9):
+                self.table.append(measured_row(sim, reading))
+                if sim.t >= next_table - 1e-9:
+                    next_table = sim.t + self.table_period_s
             for name, value in commands.items():
                 if name == "drop_weight":
                     sim.drop_weight(value)

@@ -29,6 +29,7 @@ ACTUATOR_TOPICS = {
     "battery": ("/glider/battery/cmd", "battery_mm", "mm, + = forward"),
     "wingtip": ("/glider/wingtip/cmd", "wingtip_deg", "deg, + = rolls to starboard"),
     "roll_mass": ("/glider/roll_mass/cmd", "roll_mass_mm", "mm, + = starboard"),
+    "rudder": ("/glider/rudder/cmd", "rudder_deg", "deg, + = turns to starboard"),
 }
 
 # recorder_node takes its subscriptions' messages in batches from a node no executor spins (one

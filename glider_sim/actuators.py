@@ -1,4 +1,4 @@
-"""Actuator emulators: buoyancy pump, lead-screw battery, wingtip stepper, roll mass.
+"""Actuator emulators: buoyancy pump, lead-screw battery, wingtip stepper, roll mass, rudder.
 
 Every class shares one interface: ``command(target)`` sets a target (NaN/inf raise ValueError,
 out-of-range targets are clamped and ``last_command_clamped`` is set);
@@ -276,6 +276,24 @@ class RollMass(Servo):
 
 
 @dataclass(eq=False, slots=True)
+class Rudder(LinearActuator):
+    """Rudder (Slocum `m_fin`) in deg, + = trailing edge to starboard, turns to starboard: a rate-limited
+    position servo with limits and a deadband (docs/slocum_g2/derivation.md §5.1; comet 2019 slews at
+    >= 3 deg/s between 4.5 s samples)."""
+    name: ClassVar[str] = "rudder"
+    UNIT: ClassVar[str] = "deg"
+    min_deg: float = setting()
+    max_deg: float = setting()
+    speed_deg_s: float = setting(positive=True)
+    motor_power_w: float = setting(min=0.0)
+    deadband_deg: float = setting(0.5, min=0.0)
+
+    def step(self, dt: float, depth_m: float, pressure_pa: float) -> None:
+        _check_dt(dt)
+        self._advance(dt, self.speed_deg_s, self.motor_power_w)
+
+
+@dataclass(eq=False, slots=True)
 class WingtipStepper(Actuator):
     """Deflectable wingtips on an open-loop miniature geared stepper, in deg, + = rolls to starboard
     (Zhou 2012 DWM).
@@ -385,12 +403,14 @@ class WingtipStepper(Actuator):
 
 
 ACTUATOR_TYPES = {"pump": BuoyancyPump, "battery": LeadScrewBattery,
-                  "wingtip": WingtipStepper, "roll_mass": RollMass}
+                  "wingtip": WingtipStepper, "roll_mass": RollMass, "rudder": Rudder}
+# the measured-data column of each actuator's reported position: <name>_<unit> (pump_cc, rudder_deg, ...)
+ACTUATOR_COLUMNS = {name: f"{name}_{cls.UNIT}" for name, cls in ACTUATOR_TYPES.items()}
 
 
 def parse_actuators(section: Section) -> dict[str, dict]:
-    """The checked settings of the actuators present under the keys pump, battery, wingtip and roll_mass
-    (all optional): {name: {setting: value}}."""
+    """The checked settings of the actuators present under the keys pump, battery, wingtip, roll_mass and
+    rudder (all optional): {name: {setting: value}}."""
     section.unknown_keys(set(ACTUATOR_TYPES))
     return {key: cls.read_settings(section.section(key))
             for key, cls in ACTUATOR_TYPES.items() if section.has(key)}

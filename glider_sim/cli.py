@@ -21,7 +21,7 @@ def _steady(args) -> int:
     else:
         kwargs = {"roll_mass_mm": lateral}
     result = solve_steady(vehicle, args.pump_cc, battery, wingtip_deg=args.wingtip_deg,
-                          density=args.density, depth_m=args.depth_m, **kwargs)
+                          rudder_deg=args.rudder_deg, density=args.density, depth_m=args.depth_m, **kwargs)
     out = result.as_dict()
     out.update({"vehicle": vehicle.name, "pump_cc": args.pump_cc, "battery_mm": battery,
                 "cg_shift_mm": battery * vehicle.battery.mass_kg / vehicle.total_mass})
@@ -106,12 +106,25 @@ def _mission(args) -> int:
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
     mission = load_mission(args.config)
+    if args.seed is not None:
+        mission.scenario.seed = args.seed
     start = time.perf_counter()
-    runner = MissionRunner(mission).run()
+    period = args.table_period_s or mission.scenario.output_period_s
+    runner = MissionRunner(mission, table_period_s=period if args.table else None).run()
     wall = time.perf_counter() - start
     print(f"{mission.scenario.vehicle.name}: {runner.sim.t / 3600:.2f} h simulated on the engine "
           f"in {wall:.1f} s")
     _mission_report(report.from_runner(runner), mission, args.out)
+    if args.table:
+        from .measured import write_table
+        env = mission.scenario.environment
+        write_table(args.table, runner.table, {"vehicle": mission.scenario.vehicle.name,
+                                               "source": "glider_sim mission", "mission": args.config,
+                                               "origin_lat_deg": env.origin_lat_deg,
+                                               "origin_lon_deg": env.origin_lon_deg})
+        fixes = sum(1 for row in runner.table if "lat_deg" in row)
+        print(f"table: {len(runner.table)} rows (every {period:g} s and at each of {fixes} GPS fixes) "
+              f"in {args.table}")
     return 0 if not runner.controller.reason else 1
 
 
@@ -174,11 +187,13 @@ def main(argv=None) -> int:
     p.add_argument("--roll-mass-mm", type=float, default=0.0,
                    help="roll mass (or lateral battery) + = starboard")
     p.add_argument("--wingtip-deg", type=float, default=0.0, help="wingtip deflection, + rolls to starboard")
+    p.add_argument("--rudder-deg", type=float, default=0.0, help="rudder deflection, + turns to starboard")
     p.add_argument("--density", type=float, default=None, help="water density (default: vehicle reference)")
     p.add_argument("--depth-m", type=float, default=50.0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_steady)
-    p = sub.add_parser("simulate", help="run a scenario and write a measured-data table (CSV)")
+    p = sub.add_parser("simulate", help="run an actuator-schedule scenario and write a measured-data table "
+                                        "(CSV); a mission file goes to `glider-sim mission`")
     p.add_argument("--vehicle", help="override the scenario's vehicle")
     p.add_argument("--scenario", required=True)
     p.add_argument("--out", required=True)
@@ -200,6 +215,11 @@ def main(argv=None) -> int:
                        help="run a mission (config/missions/*.yaml) on the engine: summary and plots")
     p.add_argument("--config", required=True, help="mission YAML")
     p.add_argument("--out", default="mission_out", help="folder for the plots")
+    p.add_argument("--table", help="also write the measured-data table (CSV) of what the controller "
+                                   "received: sensor readings, reported actuators, every GPS fix (for "
+                                   "`glider-sim gap`)")
+    p.add_argument("--table-period-s", type=float, help="row interval of --table (default: output_period_s)")
+    p.add_argument("--seed", type=int, help="sensor-noise seed (default: the mission file's)")
     p.set_defaults(func=_mission)
     p = sub.add_parser("demo",
                        help="run the default virtual mooring through the ROS 2 graph: bag, summary, plots")

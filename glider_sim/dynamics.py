@@ -6,7 +6,8 @@ Integrating the water-relative velocity with body-fixed Kirchhoff momenta is the
 irrotational-current formulation (Fossen 2011 §10.3; Nakamura 2013 Eqs. 11-12).
 
 Inputs u_in (Input): pump displacement [m^3, + buoyant], battery offsets x and y [m], roll-mass
-offset y [m], wingtip deflection [rad, + rolls to starboard] (all true values), built by kernel_inputs.
+offset y [m], wingtip deflection [rad, + rolls to starboard], rudder deflection [rad, + turns to
+starboard] (all true values), built by kernel_inputs.
 
 The parameter vector P is indexed by Param (from the ordered tuple PARAM_NAMES); glider_sim.vehicle
 fills it and the effects library changes it.
@@ -40,6 +41,8 @@ PARAM_NAMES = (
     "KPP", "KQQ", "KRR",                        # quadratic rate damping [N m s^2]
     "DRAG_GROWTH",                              # fractional K_D0 growth per second
     "TIP_AREA", "TIP_ARM", "TIP_SLOPE", "TIP_AR", "TIP_STALL",   # deflectable wingtips
+    "RUD_AREA", "RUD_SLOPE", "RUD_AR", "RUD_X", "RUD_Z", "RUD_STALL",   # rudder: area, lift slope, aspect
+                                                # ratio, centre of pressure x and z [m], stall [rad]
     "CUR_N", "CUR_E", "SHEAR_N", "SHEAR_E",     # ocean_current effect [m/s, 1/s]
     "HULL_L", "HULL_D",                         # hull length and diameter [m]
     "SURF_HEAVE_DAMP", "SURF_ROT_DAMP",         # wave-making damping at the surface
@@ -53,16 +56,19 @@ INPUT_NAMES = (
     "BATTERY_X_M", "BATTERY_Y_M",               # battery offsets from neutral [m]
     "ROLL_MASS_Y_M",                            # roll-mass offset [m]
     "WINGTIP_RAD",                              # wingtip deflection [rad, + rolls to starboard]
+    "RUDDER_RAD",                               # rudder deflection [rad, + turns to starboard]
 )
 Input = IntEnum("Input", INPUT_NAMES, start=0)
 NINPUT = len(Input)
 DEG = math.pi / 180.0
 
 
-def kernel_inputs(pump_cc, battery_mm, battery_y_mm=0.0, roll_mass_mm=0.0, wingtip_deg=0.0) -> tuple:
+def kernel_inputs(pump_cc, battery_mm, battery_y_mm=0.0, roll_mass_mm=0.0, wingtip_deg=0.0,
+                  rudder_deg=0.0) -> tuple:
     """u_in in Input order from the true actuator positions in their reading units (cc, mm, deg);
     floats give one input vector, arrays one per row."""
-    return pump_cc * 1e-6, battery_mm * 1e-3, battery_y_mm * 1e-3, roll_mass_mm * 1e-3, wingtip_deg * DEG
+    return (pump_cc * 1e-6, battery_mm * 1e-3, battery_y_mm * 1e-3, roll_mass_mm * 1e-3, wingtip_deg * DEG,
+            rudder_deg * DEG)
 
 
 N_SLICES = 8                  # hull slices for the free-surface buoyancy integral
@@ -179,6 +185,25 @@ def stream_loads(P, t, alpha, beta, V2, p, q, r):
 
 
 @njit(cache=True)
+def rudder_loads(P, u, v, p, r, V2, delta, rho):
+    """Side force and induced drag of the deflected rudder, as increments over the undeflected fin (whose
+    weathercock and damping are in K_beta, K_MY, K_q3): a low-aspect-ratio lifting surface at
+    r_r = (x_r, 0, z_r) (control-surface lift ½ρV²S·C_L, Fossen 2011; docs/slocum_g2/derivation.md §5.2):
+    β_r = atan2(v + r x_r − p z_r, u), ΔY = −q S a [sat(δ + β_r) − sat(β_r)],
+    ΔX = −q S a²/(π A) [sat(δ + β_r)² − sat(β_r)²], q = ½ρV². Returns (ΔX, ΔY) in the body frame;
+    δ > 0 (trailing edge to starboard) pushes the tail to port and turns the glider to starboard."""
+    stall = P[Param.RUD_STALL]
+    beta_r = math.atan2(v + r * P[Param.RUD_X] - p * P[Param.RUD_Z], u)
+    a0 = min(max(beta_r, -stall), stall)
+    a1 = min(max(beta_r + delta, -stall), stall)
+    qs = 0.5 * rho * V2 * P[Param.RUD_AREA]
+    slope = P[Param.RUD_SLOPE]
+    d_side = -qs * slope * (a1 - a0)
+    d_axial = -qs * slope * slope / (math.pi * P[Param.RUD_AR]) * (a1 * a1 - a0 * a0)
+    return d_axial, d_side
+
+
+@njit(cache=True)
 def external_loads(t, x, u_in, P, prof, dz):
     """Gravity, buoyancy, hydrodynamic, wingtip and surface loads in the body frame.
 
@@ -252,6 +277,16 @@ def external_loads(t, x, u_in, P, prof, dz):
             T[2] += -P[Param.TIP_ARM] * (dD_left - dD_right)
             F[2] -= (dL_left + dL_right) * ca
             F[0] -= dD_left + dD_right
+
+        # rudder: force at its centre of pressure, moment r_r × ΔF = (−z_r ΔY, z_r ΔX, x_r ΔY)
+        delta_r = u_in[Input.RUDDER_RAD]
+        if P[Param.RUD_AREA] > 0.0 and delta_r != 0.0:
+            d_axial, d_side = rudder_loads(P, u, v, p, r, V2, delta_r, rho)
+            F[0] += sub * d_axial
+            F[1] += sub * d_side
+            T[0] -= sub * P[Param.RUD_Z] * d_side
+            T[1] += sub * P[Param.RUD_Z] * d_axial
+            T[2] += sub * P[Param.RUD_X] * d_side
 
     # quadratic viscous rate damping, dominant near zero speed (Nakamura 2013 §VI, Figs. 29-33)
     T[0] -= P[Param.KPP] * abs(p) * p

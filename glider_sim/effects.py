@@ -199,13 +199,16 @@ def apply_effects(effects: dict[str, dict[str, float]], targets: EffectTargets) 
     return targets
 
 
-def resolve_effects(vehicle, effects: dict | None = None, overrides: dict | None = None) -> EffectTargets:
-    """The vehicle's kernel parameters (with `overrides`: Param index -> value) and `effects` (default:
-    its own) applied."""
-    P = vehicle.param_vector()
-    for idx, value in (overrides or {}).items():
-        P[idx] = value
-    return apply_effects(vehicle.effects if effects is None else effects, EffectTargets(P))
+def resolve_effects(vehicle, effects: dict | None = None, calibration: dict | None = None) -> EffectTargets:
+    """The vehicle's kernel parameters with its own effects, then `calibration` (glider_sim.priors: name ->
+    value) and then `effects` on top; an effect in `effects` replaces the vehicle's own of that name."""
+    t = EffectTargets(vehicle.param_vector())
+    extra = effects or {}
+    apply_effects({k: v for k, v in vehicle.effects.items() if k not in extra}, t)
+    if calibration:
+        from .priors import apply_calibration
+        apply_calibration(vehicle, calibration, t)
+    return apply_effects(extra, t)
 
 
 __all__ = ["REGISTRY", "EffectParam", "EffectTargets", "parse_effects", "apply_effects", "resolve_effects",

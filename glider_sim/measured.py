@@ -6,8 +6,8 @@ import math
 from pathlib import Path
 
 COLUMNS = ("time_s", "depth_m", "pressure_dbar", "pitch_deg", "roll_deg", "heading_deg", "pump_cc",
-           "battery_mm", "wingtip_deg", "roll_mass_mm", "lat_deg", "lon_deg", "east_m", "north_m",
-           "density_kgm3", "temperature_c", "salinity_psu", "speed_mps", "altitude_m")
+           "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "lat_deg", "lon_deg", "east_m",
+           "north_m", "density_kgm3", "temperature_c", "salinity_psu", "speed_mps", "altitude_m")
 
 
 def _fmt(value) -> str:

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .actuators import ACTUATOR_COLUMNS, ACTUATOR_TYPES
 from .config import ConfigError, Section, load_yaml
 from .environment import Environment
 from .simulator import REST_STRIDE_S, Simulator
@@ -86,8 +87,8 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
         sec.unknown_keys({"name", "when", "set"})
         settings = sec.section("set")
         for key in settings.data:
-            if key not in ("pump", "battery", "roll_mass", "wingtip"):
-                raise settings.error(str(key), "is not an actuator (pump, battery, roll_mass, wingtip)")
+            if key not in ACTUATOR_TYPES:
+                raise settings.error(str(key), f"is not an actuator ({', '.join(ACTUATOR_TYPES)})")
         steps.append(Step(sec.string("name", f"step{i}"), _condition(sec.section("when")),
                           {k: settings.number(k) for k in settings.data}))
     end = _condition(root.section("end")) if root.has("end") else {}
@@ -172,6 +173,10 @@ class ScenarioRunner:
     """Runs a scenario on the engine and keeps the measured-data table rows and the event log."""
 
     def __init__(self, scenario: Scenario, record: bool = True):
+        if not scenario.steps:
+            raise ConfigError(scenario.source, "mission", "a mission file has no actuator schedule (steps:) "
+                              "to run: fly it with the mission controller, `glider-sim mission --config "
+                              f"{scenario.source} [--table FILE.csv]`")
         self.scenario = scenario
         self.sim = Simulator(scenario.vehicle, scenario.environment, seed=scenario.seed)
         init = dict(scenario.initial)
@@ -204,19 +209,23 @@ class ScenarioRunner:
         return self
 
     def row(self) -> dict:
-        sim = self.sim
-        reading = sim.sample_sensors()
-        st = sim.state()
-        pos = sim.actuator_positions()
-        depth = max(st.depth_m, 0.0)
-        row = {"time_s": sim.t, "depth_m": reading["depth_m"], "pressure_dbar": reading["pressure_dbar"],
-               "pitch_deg": math.degrees(reading["pitch_rad"]), "roll_deg": math.degrees(reading["roll_rad"]),
-               "heading_deg": math.degrees(reading["heading_rad"]), "pump_cc": pos.get("pump"),
-               "battery_mm": pos.get("battery"), "wingtip_deg": pos.get("wingtip"),
-               "roll_mass_mm": pos.get("roll_mass"), "east_m": st.east_m, "north_m": st.north_m,
-               "density_kgm3": sim.env.density(depth), "temperature_c": sim.env.temperature(depth),
-               "salinity_psu": sim.env.salinity(depth), "speed_mps": st.speed_through_water_mps,
-               "altitude_m": reading["altitude_m"]}
-        if reading["gps"] is not None:
-            row["lat_deg"], row["lon_deg"] = reading["gps"]["lat_deg"], reading["gps"]["lon_deg"]
-        return row
+        return measured_row(self.sim, self.sim.sample_sensors())
+
+
+def measured_row(sim: Simulator, reading: dict) -> dict:
+    """One row of the measured-data table (glider_sim.measured) from the sensor `reading` taken now: the
+    sensors as read, the actuators as reported, the water properties here, and the simulated truth
+    east_m, north_m and speed_mps; GPS columns only on a fix."""
+    st = sim.state()
+    depth = max(st.depth_m, 0.0)
+    row = {"time_s": sim.t, "depth_m": reading["depth_m"], "pressure_dbar": reading["pressure_dbar"],
+           "pitch_deg": math.degrees(reading["pitch_rad"]), "roll_deg": math.degrees(reading["roll_rad"]),
+           "heading_deg": math.degrees(reading["heading_rad"]), "east_m": st.east_m, "north_m": st.north_m,
+           "density_kgm3": sim.env.density(depth), "temperature_c": sim.env.temperature(depth),
+           "salinity_psu": sim.env.salinity(depth), "speed_mps": st.speed_through_water_mps,
+           "altitude_m": reading["altitude_m"]}
+    for name, position in sim.actuator_positions().items():
+        row[ACTUATOR_COLUMNS[name]] = position
+    if reading["gps"] is not None:
+        row["lat_deg"], row["lon_deg"] = reading["gps"]["lat_deg"], reading["gps"]["lon_deg"]
+    return row

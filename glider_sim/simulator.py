@@ -62,7 +62,7 @@ class Simulator:
         self.sb_n, self.sb_e, self.sb_d = (np.ascontiguousarray(sb[k], dtype=float)
                                            for k in ("north", "east", "depth"))
         self.lateral_battery = vehicle.roll_mass is None   # 'roll_mass' actuator moves the battery sideways
-        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip")
+        self._order = [self.actuators[k] for k in ("pump", "battery", "roll_mass", "wingtip", "rudder")
                        if k in self.actuators]
         self.u_in = np.zeros(dyn.NINPUT)
         self.external: dict[str, float] | None = None   # actuator positions supplied from outside
@@ -122,7 +122,8 @@ class Simulator:
                                          actual.get("battery", 0.0) + self.offsets["battery_mm"],
                                          battery_y_mm=lateral if self.lateral_battery else 0.0,
                                          roll_mass_mm=0.0 if self.lateral_battery else lateral,
-                                         wingtip_deg=actual.get("wingtip", 0.0))
+                                         wingtip_deg=actual.get("wingtip", 0.0),
+                                         rudder_deg=actual.get("rudder", 0.0))
 
     def _earth_velocity(self) -> np.ndarray:
         R = rotation(self.x[3], self.x[4], self.x[5])

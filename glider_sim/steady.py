@@ -12,6 +12,7 @@ import numpy as np
 from scipy.optimize import root
 
 from . import dynamics as dyn
+from .effects import resolve_effects
 from .frames import rotation
 from .vehicle import Vehicle
 
@@ -64,13 +65,16 @@ def _state(z: np.ndarray, depth: float) -> np.ndarray:
 
 def solve_steady(vehicle: Vehicle, pump_cc: float, battery_mm: float, roll_mass_mm: float = 0.0,
                  battery_y_mm: float = 0.0, wingtip_deg: float = 0.0, density: float | None = None,
-                 depth_m: float = 50.0, params: np.ndarray | None = None) -> SteadyResult:
-    """Steady flight for fixed actuator settings; raises RuntimeError when no equilibrium is found."""
+                 depth_m: float = 50.0, params: np.ndarray | None = None,
+                 rudder_deg: float = 0.0) -> SteadyResult:
+    """Steady flight for fixed actuator settings; raises RuntimeError when no equilibrium is found.
+    `params`: the kernel parameter vector (default: the vehicle's, with its own effects)."""
     rho = vehicle.reference_density if density is None else density
-    P = vehicle.param_vector() if params is None else params
+    P = resolve_effects(vehicle).params if params is None else params
     prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.Param.G])
-    full = np.array(dyn.kernel_inputs(pump_cc, battery_mm, battery_y_mm, roll_mass_mm, wingtip_deg))
-    lateral = [dyn.Input.BATTERY_Y_M, dyn.Input.ROLL_MASS_Y_M, dyn.Input.WINGTIP_RAD]
+    full = np.array(dyn.kernel_inputs(pump_cc, battery_mm, battery_y_mm, roll_mass_mm, wingtip_deg,
+                                      rudder_deg))
+    lateral = [dyn.Input.BATTERY_Y_M, dyn.Input.ROLL_MASS_Y_M, dyn.Input.WINGTIP_RAD, dyn.Input.RUDDER_RAD]
 
     def inputs(scale: float) -> np.ndarray:
         u = full.copy()

@@ -17,8 +17,11 @@ HYDRO_INDEX = {"K_D0": K.KD0, "K_D": K.KD, "K_beta": K.KBETA, "K_L0": K.KL0, "K_
                "K_q1": K.KQ1, "K_M0": K.KM0, "K_M": K.KM, "K_q2": K.KQ2, "K_MY": K.KMY, "K_q3": K.KQ3,
                "K_pp": K.KPP, "K_qq": K.KQQ, "K_rr": K.KRR}
 TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
-            "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "antenna_position_m",
-            "seabed_contact", "surface", "actuators", "effects", "sensors"}
+            "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "rudder",
+            "antenna_position_m", "seabed_contact", "surface", "actuators", "effects", "sensors", "priors",
+            "logging"}
+LOGGED_COLUMNS = ("depth_m", "pitch_deg", "roll_deg", "heading_deg", "pump_cc", "battery_mm", "wingtip_deg",
+                  "roll_mass_mm", "rudder_deg", "altitude_m")   # columns a `logging:` entry may map
 
 
 @dataclass
@@ -50,10 +53,13 @@ class Vehicle:
     antenna_position: np.ndarray
     neutral_volume_m3: float
     wingtip: dict = field(default_factory=dict)
+    rudder: dict = field(default_factory=dict)         # geometry of the rudder (kernel terms), if any
     contact: dict = field(default_factory=dict)
     surface: dict = field(default_factory=dict)
     actuators: dict = field(default_factory=dict)      # name -> settings (glider_sim.actuators), checked
     effects: dict = field(default_factory=dict)        # name -> parameters (glider_sim.effects), checked
+    priors: dict = field(default_factory=dict)         # name -> glider_sim.priors.Prior
+    logging: dict = field(default_factory=dict)        # column -> (channel, scale, offset), see _logging
 
     @property
     def total_mass(self) -> float:
@@ -106,6 +112,12 @@ class Vehicle:
             P[dyn.Param.TIP_SLOPE] = a0 / (1.0 + a0 / (math.pi * ar))   # finite span (Prandtl lifting line)
             P[dyn.Param.TIP_AR] = ar
             P[dyn.Param.TIP_STALL] = math.radians(self.wingtip["stall_deg"])
+        if self.rudder:
+            P[dyn.Param.RUD_AREA] = self.rudder["area_m2"]
+            P[dyn.Param.RUD_SLOPE] = self.rudder["lift_slope_per_rad"]
+            P[dyn.Param.RUD_AR] = self.rudder["aspect_ratio"]
+            P[dyn.Param.RUD_X], _, P[dyn.Param.RUD_Z] = self.rudder["position_m"]
+            P[dyn.Param.RUD_STALL] = math.radians(self.rudder["stall_deg"])
         P[dyn.Param.HULL_L] = self.length_m
         P[dyn.Param.HULL_D] = self.diameter_m
         P[dyn.Param.SURF_HEAVE_DAMP] = self.surface["heave_damping_ns_per_m"]
@@ -160,6 +172,7 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
                    "lift_slope_2d_per_rad": ws.number("lift_slope_2d_per_rad", positive=True),
                    "aspect_ratio": ws.number("aspect_ratio", positive=True),
                    "stall_deg": ws.number("stall_deg", 12.0, positive=True)}
+    rudder = _rudder(root.section("rudder")) if root.has("rudder") else {}
     cs = root.section("seabed_contact", required=False)
     cs.unknown_keys({"rest_clearance_m", "static_friction", "kinetic_friction"})
     contact = {"rest_clearance_m": cs.number("rest_clearance_m", 0.5 * diameter, positive=True),
@@ -180,14 +193,45 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
                                 added.number("yaw_kgm2", min=0.0)]),
         hydro=hydro, pump_position=np.array(root.vector("pump_position_m", 3)),
         antenna_position=np.array(root.vector("antenna_position_m", 3)),
-        neutral_volume_m3=0.0, wingtip=wingtip, contact=contact, surface=surface)
+        neutral_volume_m3=0.0, wingtip=wingtip, rudder=rudder, contact=contact, surface=surface)
     vehicle.neutral_volume_m3 = root.number("neutral_volume_m3", vehicle.total_mass / rho_ref, positive=True)
     # parse the sub-configs now so that a bad field fails at load time, naming the file
     from .actuators import parse_actuators
     from .effects import parse_effects
+    from .priors import parse_priors
     vehicle.actuators = parse_actuators(Section(data.get("actuators"), source, "actuators"))
     vehicle.effects = parse_effects(Section(data.get("effects"), source, "effects"))
+    vehicle.priors = parse_priors(root.section("priors", required=False), vehicle)
+    vehicle.logging = _logging(root.section("logging", required=False))
     return vehicle
+
+
+def _rudder(sec: Section) -> dict:
+    """The rudder's geometry: area, effective aspect ratio, lift slope (default 2πA/(2 + √(A² + 4)), the
+    lifting-line slope of an unswept wing, Merckelbach et al. 2019's a_w with Λ = 0), centre of pressure
+    and stall angle."""
+    sec.unknown_keys({"area_m2", "aspect_ratio", "lift_slope_per_rad", "position_m", "stall_deg"})
+    ar = sec.number("aspect_ratio", positive=True)
+    slope = 2.0 * math.pi * ar / (2.0 + math.sqrt(ar * ar + 4.0))
+    position = sec.vector("position_m", 3)
+    if position[1] != 0.0:
+        raise sec.error("position_m", "the rudder sits in the plane of symmetry (y = 0)")
+    return {"area_m2": sec.number("area_m2", positive=True), "aspect_ratio": ar,
+            "lift_slope_per_rad": sec.number("lift_slope_per_rad", slope, positive=True),
+            "position_m": tuple(position),
+            "stall_deg": sec.number("stall_deg", 20.0, positive=True, max=90.0)}
+
+
+def _logging(sec: Section) -> dict:
+    """`logging: {column: {channel, scale, offset}}`: how a logger's channels map onto measured-data
+    columns, column = scale·(channel − offset) (e.g. Slocum m_battpos in inches about its neutral)."""
+    sec.unknown_keys(set(LOGGED_COLUMNS))
+    out = {}
+    for column in sec.data:
+        sub = sec.section(column)
+        sub.unknown_keys({"channel", "scale", "offset", "note"})
+        out[column] = (sub.string("channel"), sub.number("scale", 1.0), sub.number("offset", 0.0))
+    return out
 
 
 def load_vehicle(path: str | Path) -> Vehicle:

@@ -12,18 +12,16 @@
 #   [gs]     glidersim (L. Merckelbach, the peer's Slocum simulator): SlocumShallow100Hardware, FinModel.
 #   [derived] computed from the above in docs/slocum_g2/scripts/derive_vehicle.py (see derivation.md).
 #   [estimate] an engineering estimate; its uncertainty is in the priors sidecar.
-# The derivation of every value: docs/slocum_g2/derivation.md. Priors for calibration: the sidecar
-# slocum_g2_shallow.priors.yaml (the loader refuses unknown top-level keys, so `priors:` and `rudder:`
-# cannot live in this file yet; the rudder block is at the end of this file as a commented block and
-# in the sidecar).
+# The derivation of every value: docs/slocum_g2/derivation.md; the priors for calibration are in `priors:`.
 # Body frame FRD with the origin at the centre of buoyancy; positions in metres.
-# Actuator zero points. pump_cc = m_ballast_pumped (+ buoyant), 1:1. battery_mm is, as everywhere in glider_sim,
-# the offset from the battery's neutral position (CG under the CB): battery_mm = 25.4 * (m_battpos - 0.4073),
-# m_battpos in inches (+ forward). 0.4073 in is where the peer's relation levels the glider at zero pumped
-# volume (T3 / |T2|, glidertrim units); comet flew every yo at 0.405 in (yo10.ma). The data loader must apply
-# this offset (a calibratable prior in the sidecar: issue 10's "battery neutral position").
+# Actuator zero points (`logging:` at the end). pump_cc = m_ballast_pumped (+ buoyant), 1:1. battery_mm is, as
+# everywhere in glider_sim, the offset from the battery's neutral position (CG under the CB):
+# battery_mm = 25.4 * (m_battpos - 0.4073), m_battpos in inches (+ forward). 0.4073 in is where the peer's
+# relation levels the glider at zero pumped volume (T3 / |T2|, glidertrim units); comet flew every yo at
+# 0.405 in (yo10.ma). The battery's neutral position is calibratable (priors.battery_neutral_position_m).
+# rudder_deg = m_fin in degrees, + turns to starboard (spiral.mi set_heading doc: "C_FIN(rad), >0 turns to stbd").
 name: slocum_g2_shallow
-description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered (rudder block pending engine support)
+description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered
 reference_density_kgm3: 1024.0     # [data] median in-situ density of the three comet 2019 segments, 1024.06 (TEOS-10 from the CTD; 1023.8-1025.0)
 neutral_volume_m3: 0.071556        # [peer] Vg at m_ballast_pumped = 0 and zero pressure (our fit on these files: 0.071544-0.071577)
 max_depth_m: 200.0                 # G2 shallow depth rating, 200 m (issue 10)
@@ -65,6 +63,12 @@ hydrodynamics:                     # K = 1/2 rho S C with rho = 1024 kg/m^3, S =
   K_pp: 0.5        # [zhou]-like quadratic damping, only matters near zero speed
   K_qq: 4.0        # [estimate] twice Zhou's 2.0 for the longer hull
   K_rr: 4.0        # [estimate]
+rudder:                            # the movable rudder (m_fin); model and equations: derivation.md §5
+  area_m2: 0.012                   # [estimate] movable rudder ~0.12 m x 0.10 m (prior: 50 %)
+  aspect_ratio: 3.0                # [estimate] geometric ~1.5, doubled by the hull acting as an end plate
+                                   # lift slope 3.363 /rad [derived]: 2 pi A/(2 + sqrt(A^2 + 4)) (the default)
+  position_m: [-1.0, 0.0, -0.17]   # [estimate] centre of pressure: tail of the 2.0 m hull, 6 cm above the hull top
+  stall_deg: 20.0                  # [estimate] low-Re symmetric section; the data reach 13.4 deg (0.234 rad)
 pump_position_m: [0.71, 0.0, 0.0]  # [zhou] Table 2.2: the nose piston at 71 cm from the CB (same nose module on the G2)
 antenna_position_m: [-1.15, 0.0, -0.40]   # [estimate] GPS/Iridium antenna in the tail fin
 seabed_contact:
@@ -94,16 +98,46 @@ actuators:
     gear_ratio: 2.94               # [data] -> 3.40 mm/s = 0.134 in/s, the 90th percentile of |d m_battpos/dt| while moving
     motor_power_w: 2.0             # [estimate]
     deadband_mm: 0.5               # [data] m_battpos sits within 0.02 in (0.5 mm) of c_battpos
+  rudder:                          # the rudder servo, rudder_deg = m_fin in degrees
+    min_deg: -25.78                # [gs] glidersim's fin actuator limit +-0.45 rad (not reached in these files;
+    max_deg: 25.78                 #      the heading autopilot limits c_fin to +-0.23 rad = 13.2 deg [data])
+    speed_deg_s: 3.44              # [data] 0.06 rad/s: |d m_fin/dt| reaches 0.053 rad/s between 4.46 s samples and a
+                                   # 0.2 rad step completes within two samples (glidersim's 0.02 rad/s is too slow)
+    motor_power_w: 1.0             # [estimate]
+    deadband_deg: 2.0              # [gs] 0.035 rad; |m_fin - c_fin| has p95 0.04-0.05 rad [data]
 effects:
   hull_compressibility: {epsilon_per_pa: 5.0e-10}   # [gf] [peer] (5e-10 /Pa; Vg is defined with it). NB glider-sim steady
                                                      # and the gap workflow's baseline evaluate the vehicle with effects off
-# ---------------------------------------------------------------------------------------------------------
-# rudder: PENDING ENGINE SUPPORT. The schema has no rudder, so the block lives in slocum_g2_shallow.priors.yaml
-# (`rudder:`), with these values. Model and equations: docs/slocum_g2/derivation.md §5.
-#   input m_fin [rad], + turns to starboard (spiral.mi set_heading doc: "C_FIN(rad), >0 turns to stbd")
-#   area 0.012 m^2 [estimate]; effective aspect ratio 3 [estimate]; lift slope 3.363 /rad [derived];
-#   centre of pressure (-1.0, 0, -0.17) m [estimate]; stall 20 deg [estimate]; limits +-0.45 rad [gs];
-#   autopilot limit +-0.23 rad [data]; slew >= 0.053 rad/s, 0.06 used [data]; deadband 0.035 rad [gs];
-#   measured turn-rate gain r = 0.473 U^2 delta (rad/s) [data]; heading-rate lag ~15 s [data].
-# With the rudder the file's K_q3 = -400 gives a small-deflection gain of 0.36 (dive) / 0.47 (climb) against the
-# measured 0.47 (derive_vehicle.py); the roll-induced turn of comet is not reproduced (derivation.md §5.4).
+priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this file's), 1-sigma sd, dist; derivation.md §6
+  K_D0: {sd: 0.20, dist: lognormal, source: "peer Cd0 0.1699 (trim_results.txt, July dives); 20 %: steady-model fits on the
+         August files give Cd0 0.189-0.201 (+11 to +18 %, docs/slocum_g2/results/trim.md), fouling over 2-4 weeks"}
+  neutral_volume_m3: {sd: 1.0e-4, source: "peer Vg; 100 cc (0.14 %) for re-ballasting between deployments (glidertrim
+                      advises a 45 g weight change); the August files give 0.071544-0.071577 (results/trim.md)"}
+  K_L: {sd: 0.15, dist: lognormal, source: "gliderflight a_w(AR 7, sweep 43 deg) + a_h 3.8 /rad (Merckelbach et al. 2019
+        hold these fixed); 15 % for the lifting-line formula and the hull term"}
+  K_D: {sd: 0.30, dist: lognormal, source: "gliderflight Cd1 = a_w^2/(pi e AR) + 9.7; the hull's empirical 9.7 /rad^2
+        dominates; 30 %"}
+  K_M: {sd: 30.0, source: "derived from the peer's T1 = 2013 /m^3 with the pump at 0.71 m (derive_vehicle.py); a +-0.05 m
+        pump arm moves it by ~25 kg/rad; the pump arm and K_M are one identifiable combination"}
+  K_M0: {sd: 1.0, source: "symmetric hull; 1 kg = ~1.9 deg of pitch at 0.33 m/s; the comet dive/climb pitch offsets from the
+         peer relation imply |K_M0| < ~0.3"}
+  battery_neutral_position_m: {sd: 0.001016, source: "T3/|T2| of the peer's relation = m_battpos 0.4073 in at neutral;
+                               0.04 in (1.0 mm) sd: our T3 on the August files gives 0.399-0.431 in (results/trim.md)"}
+  cg_y_mm: {sd: 2.0, source: "nominally symmetric; comet flies at -10.3 deg roll, which the 6-DOF gives at -1.0 mm
+            (derivation.md §4): 2 mm covers +-20 deg of roll"}
+  cg_z_mm: {sd: 1.6, source: "BG 5.24 mm from the peer's T2 and a 9.4 kg battery, 30 % (the battery never moves in flight
+            on comet, so T2 cannot be checked there)"}
+  compressibility_per_pa: {sd: 1.5e-10, source: "gliderflight / Merckelbach et al. 2019 default, also the peer's; 30 %;
+                           over 0-45 m it is worth 0-16 cc"}
+  K_q3: {sd: 0.5, dist: lognormal, source: "with the rudder gives the measured turn-rate gain 0.473 U^2 within 25 %
+         (derive_vehicle.py); a fit to the comet turns wants -680 (derivation.md §5.4)"}
+  K_MY: {sd: 60.0, source: "fin 0.025 m^2 at x = -1 m plus hull side force; the Munk term m_f2 - m_f1 = 43 kg/rad is the
+         neutral point; the comet turns prefer ~7 (derivation.md §5.4)"}
+  K_beta: {sd: 0.5, dist: lognormal, source: "hull a_h 3.8 /rad on S = 0.1 plus the vertical fin; 50 %"}
+  K_MR: {sd: 40.0, source: "fin above the axis (-7) and the 43 deg sweep; Zhou/Bhatta use -60"}
+  rudder_area_m2: {sd: 0.5, dist: lognormal, source: "0.12 m x 0.10 m estimate, 50 %; with K_q3 only the ratio is seen in
+                   steady turns: the measured gain 0.473 +- 0.011 U^2 per rad (comet 034) is the better-known quantity"}
+logging:   # how the Slocum channels map onto the measured-data columns: column = scale * (channel - offset)
+  battery_mm: {channel: m_battpos, scale: 25.4, offset: 0.4073}   # inches about the neutral position (see the top)
+  pump_cc: {channel: m_ballast_pumped}                              # the shallow pump; m_de_oil_vol is empty on comet
+  rudder_deg: {channel: m_fin, scale: 57.29577951308232}            # rad -> deg; the rudder, not a wingtip

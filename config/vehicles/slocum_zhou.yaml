@@ -86,3 +86,19 @@ actuators:
     min_deg: -20.0                 # [estimate]
     max_deg: 20.0
     step_energy_j: 0.02            # [estimate]
+priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this file's), 1-sigma sd, dist
+  K_D0: {sd: 0.3, dist: lognormal, source: "Zhou 2012 Table 2.3 (recalibrated Bhatta set); 30 %: a real Slocum's parasitic
+         drag differs with fouling and payload (Merckelbach et al. 2019 fit Cd0 0.15-0.25)"}
+  K_D: {sd: 0.5, dist: lognormal, source: "Zhou 2012 Table 2.3; 50 %, poorly constrained by steady glides"}
+  K_L: {sd: 0.3, dist: lognormal, source: "Zhou 2012 Table 2.3; 30 % (gliderflight's a_w + a_h on S = 0.1 m^2 gives 386)"}
+  K_M: {sd: 25.0, source: "Zhou 2012 Table 2.3; 50 %"}
+  K_M0: {sd: 2.0, source: "symmetric hull; 2 kg = ~4 deg of pitch at 0.5 m/s"}
+  neutral_volume_m3: {sd: 1.5e-3, source: "m/1000 kg m^-3: the thesis ballasts for 1 g/cc; 1.5 L (3 %) covers re-ballasting
+                      for sea water (1020-1027 kg m^-3)"}
+  battery_neutral_position_m: {sd: 0.005, source: "balance point 27.81 cm from Table 2.2; 5 mm for a real glider's trim"}
+  cg_y_mm: {sd: 2.0, source: "nominally symmetric; Zhou 2012 reports 2-5 deg of roll bias on real Slocums (~0.5-1 mm)"}
+  cg_z_mm: {sd: 3.0, source: "bottom-heaviness from the aft battery alone (Table 2.2, only its z term survives the OCR)"}
+  compressibility_per_pa: {sd: 5.0e-10, source: "no compressibility in the thesis model; gliderflight's Slocum value is
+                           5e-10 /Pa (Merckelbach et al. 2019)"}
+  K_q3: {sd: 0.5, dist: lognormal, source: "Zhou 2012 Table 2.3; 50 %"}
+  K_MY: {sd: 50.0, source: "Zhou 2012 Table 2.3; 50 %"}

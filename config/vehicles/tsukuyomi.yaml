@@ -80,3 +80,17 @@ actuators:
     speed_mm_s: 5.0
     motor_power_w: 3.0
     deadband_mm: 0.2
+priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this file's), 1-sigma sd, dist
+  K_D0: {sd: 0.3, dist: lognormal, source: "derived from the Fig. 34 glide (drag 2.79 N at 0.51 m/s); 30 %"}
+  K_D: {sd: 0.5, dist: lognormal, source: "lifting-line estimate of wing C; 50 %"}
+  K_L: {sd: 0.3, dist: lognormal, source: "lifting-line estimate of wing C (Sec. III-A); 30 %"}
+  K_M: {sd: 60.0, source: "pitch stability estimate (M'w = -0.05, Fig. 12); 30 %"}
+  K_M0: {sd: 2.0, source: "symmetric body"}
+  neutral_volume_m3: {sd: 5.0e-4, source: "neutral at 1025 kg m^-3 (Sec. VII start condition); 0.5 L for ballasting"}
+  battery_neutral_position_m: {sd: 0.003, source: "CG under the CB at neutral by construction; 3 mm for a real trim"}
+  cg_y_mm: {sd: 2.0, source: "nominally symmetric"}
+  cg_z_mm: {sd: 1.0, source: "BG 3.75 mm derived from the Fig. 34 trim; 1 mm"}
+  compressibility_per_pa: {sd: 5.0e-10, source: "no compressibility in the estimated set; Nakamura 2013 Sec. I calls it
+                           large at 3000 m: 5e-10 /Pa is a pressure hull's order"}
+  K_q3: {sd: 0.5, dist: lognormal, source: "yaw-damping estimate of the vertical tails; 50 %"}
+  K_MY: {sd: 60.0, source: "yaw-stiffness estimate (Fig. 18, 42); 30 %"}

@@ -7,9 +7,13 @@ from __future__ import annotations
 import json
 import sys
 
-CALIBRATE_HELP = ("comma-separated baseline parameters fitted before the search: K_D0 (parasitic drag), "
-                  "K_D (induced drag), K_L (lift slope), K_M, K_M0 (pitch moment), neutral_volume_m3 "
-                  "(net mass/volume); 'auto' = K_D0,neutral_volume_m3,K_L")
+CALIBRATE_HELP = ("vehicle parameters fitted (MAP, with the priors of the vehicle file) before the search: "
+                  "'auto' = every parameter with a prior that the data can identify, or a comma-separated "
+                  "list "
+                  "(see glider_sim.priors.CALIBRATABLE: K_D0, K_L, neutral_volume_m3, "
+                  "battery_neutral_position_m, cg_y_mm, ...)")
+CACHE_HELP = ("folder of the Slocum sensor-list cache (.cac) files; default: the first of cac/ beside the "
+              "files, their own folder, ../cac and dbdreader's default folder that holds them all")
 
 
 def _gap(args) -> int:
@@ -18,12 +22,16 @@ def _gap(args) -> int:
     from .workflow import run_gap
     vehicle = load_vehicle(args.vehicle)
     result = run_gap(args.measured, vehicle, args.calibrate,
-                     show_progress=not args.json and sys.stderr.isatty())
+                     show_progress=not args.json and sys.stderr.isatty(), cache_dir=args.cache_dir)
     out = report.write(result, args.out, title=f"Model-gap report: {vehicle.name}")
     if args.json:
         print(json.dumps(out))
     else:
         print(result["verdict"])
+        if result["calibration"]:
+            print("calibration (MAP):")
+            for line in report.calibration_lines(result["calibration"]):
+                print("  " + line)
         for n in result["named_effects"]:
             ps = ", ".join(f"{k}={v:.4g}±{n['stderr'][k]:.2g}"
                            for k, v in n["params"].items() if k in n["stderr"])
@@ -43,7 +51,7 @@ def _hindcast(args) -> int:
     from .data import load_measured
     from .segment import segment
     vehicle = load_vehicle(args.vehicle)
-    m = load_measured(args.measured)
+    m = load_measured(args.measured, vehicle, args.cache_dir)
     ctx = hc.make_context(m, vehicle, segment(m))
     spec = hc.model_spec(vehicle, vehicle.effects)
     run = hc.simulate(ctx, spec, ctx.windows)
@@ -64,6 +72,7 @@ def add_subcommands(sub) -> None:
     p.add_argument("--vehicle", required=True)
     p.add_argument("--out", required=True, help="directory for report.md, plots and vehicle_updated.yaml")
     p.add_argument("--calibrate", help=CALIBRATE_HELP)
+    p.add_argument("--cache-dir", help=CACHE_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gap)
     p = sub.add_parser("hindcast",
@@ -71,4 +80,5 @@ def add_subcommands(sub) -> None:
     p.add_argument("--measured", required=True)
     p.add_argument("--vehicle", required=True)
     p.add_argument("--out", required=True, help="CSV file")
+    p.add_argument("--cache-dir", help=CACHE_HELP)
     p.set_defaults(func=_hindcast)

@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..actuators import ACTUATOR_COLUMNS as COLUMN_OF_ACTUATOR
 from ..config import ConfigError
 from ..frames import euler_from_quaternion, local_from_latlon, wrap_360
 from ..measured import COLUMNS, read_table
 
 CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
-ACTUATOR_COLUMNS = ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm")
+ACTUATOR_COLUMNS = tuple(COLUMN_OF_ACTUATOR.values())     # pump_cc, battery_mm, ..., rudder_deg
 MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
 
 
@@ -30,6 +31,7 @@ class Measured:
     fix_east: np.ndarray = field(default_factory=lambda: np.zeros(0))
     meta: dict = field(default_factory=dict)
     source: str = ""
+    logged: dict = field(default_factory=dict)      # the logger's own estimates: name -> (t, values)
 
     @property
     def dt(self) -> float:
@@ -47,7 +49,9 @@ class Measured:
         t0, t1 = self.t[i0], self.t[i1 - 1]
         keep = (self.fix_t >= t0) & (self.fix_t <= t1)
         return Measured(self.t[i0:i1], {k: v[i0:i1] for k, v in self.cols.items()}, self.fix_t[keep],
-                        self.fix_north[keep], self.fix_east[keep], dict(self.meta), self.source)
+                        self.fix_north[keep], self.fix_east[keep], dict(self.meta), self.source,
+                        {k: (t[(t >= t0) & (t <= t1)], v[(t >= t0) & (t <= t1)])
+                         for k, (t, v) in self.logged.items()})
 
 
 def _interp(t_grid: np.ndarray, t: np.ndarray, v: np.ndarray, angle: bool = False) -> np.ndarray:
@@ -168,45 +172,88 @@ def load_bag(path: str | Path) -> Measured:
 
 # ---- Slocum dbd/ebd ---------------------------------------------------------------------------
 
-SLOCUM_MAP = {"m_depth": ("depth_m", 1.0), "m_pitch": ("pitch_deg", 180.0 / math.pi),
-              "m_roll": ("roll_deg", 180.0 / math.pi), "m_heading": ("heading_deg", 180.0 / math.pi),
-              "m_fin": ("wingtip_deg", 180.0 / math.pi), "m_battpos": ("battery_mm", 25.4),
-              "m_altitude": ("altitude_m", 1.0)}
-INCH_MM = 25.4
+DEG = 180.0 / math.pi
+# column -> (channel, scale, offset): column = scale·(channel − offset); a vehicle's `logging:` block replaces
+# entries (e.g. the G2's battery neutral in inches). m_fin is the rudder (rad, + turns to starboard).
+SLOCUM_LOGGING = {"depth_m": ("m_depth", 1.0, 0.0), "pitch_deg": ("m_pitch", DEG, 0.0),
+                  "roll_deg": ("m_roll", DEG, 0.0), "heading_deg": ("m_heading", DEG, 0.0),
+                  "rudder_deg": ("m_fin", DEG, 0.0), "battery_mm": ("m_battpos", 25.4, 0.0),
+                  "altitude_m": ("m_altitude", 1.0, 0.0)}
+SLOCUM_PUMP = ("m_de_oil_vol", "m_ballast_pumped")       # deep and shallow buoyancy engines, cc
+SLOCUM_CURRENT = ("m_water_vx", "m_water_vy", "m_initial_water_vx", "m_initial_water_vy",
+                  "m_final_water_vx", "m_final_water_vy")  # the glider's own depth-averaged current, m/s
 
 
-def load_slocum(pattern: str, cache_dir: str | None = None) -> Measured:
-    """Slocum flight (.dbd) and science (.ebd) files via dbdreader; m_battpos inches -> mm,
-    buoyancy from m_de_oil_vol or m_ballast_pumped (cc), in-situ density from the CTD with TEOS-10
-    (gsw: SA_from_SP, CT_from_t, rho)."""
+def _cache_ids(files: list[str]) -> set[str]:
+    """The sensor-list cache ids (header `sensor_list_crc`) that the factored files among `files` need."""
+    import dbdreader
+    ids = set()
+    for fn in files:
+        header = dbdreader.DBDHeader()
+        try:
+            with open(fn, "rb") as fp:
+                if header.read_header(fp) != 0:
+                    continue                    # not a plain dbd file: dbdreader reports it below
+        except (OSError, KeyError, ValueError):
+            continue
+        if header.factored == 1:
+            ids.add(header.info["sensor_list_crc"].lower())
+    return ids
+
+
+def find_cache_dir(files: list[str], cache_dir: str | Path | None = None) -> str:
+    """The folder of the sensor-list cache (.cac) files for `files`: `cache_dir` if given, else the first
+    of cac/ beside the files, the files' own folder, ../cac and dbdreader's default folder that holds every
+    id the files' headers name (dbdreader itself looks in exactly one folder)."""
+    import dbdreader
+    ids = _cache_ids(files)
+    folder = Path(files[0]).resolve().parent
+    if cache_dir is not None:
+        candidates = [Path(cache_dir)]
+    else:
+        default = dbdreader.DBDCache.CACHEDIR or str(Path.home() / ".local" / "share" / "dbdreader")
+        candidates = [folder / "cac", folder, folder.parent / "cac", Path(default)]
+    for c in candidates:
+        if c.is_dir() and all((c / f"{i}.cac").exists() for i in ids):
+            return str(c)
+    where = ", ".join(str(c) for c in candidates)
+    raise ConfigError(files[0], "cache files",
+                      f"sensor-list cache {', '.join(sorted(i + '.cac' for i in ids))} not found in {where}"
+                      + ("" if cache_dir is None else " (--cache-dir)"))
+
+
+def load_slocum(pattern: str, cache_dir: str | Path | None = None, logging: dict | None = None) -> Measured:
+    """Slocum flight (.dbd) and science (.ebd) files via dbdreader, the channels mapped onto columns by
+    SLOCUM_LOGGING and the vehicle's `logging:` block (m_battpos inches -> mm about the battery's neutral,
+    m_fin rad -> rudder_deg), buoyancy from m_de_oil_vol or m_ballast_pumped (cc), in-situ density from the
+    CTD with TEOS-10 (gsw: SA_from_SP, CT_from_t, rho), and the glider's own current estimates."""
     import dbdreader
     import gsw
     files = sorted(glob.glob(pattern))
     if not files:
         raise ConfigError(pattern, "<file>", "no Slocum .dbd/.ebd files match")
-    if cache_dir is None:
-        cache_dir = str(Path(files[0]).parent / "cac")
+    cache = find_cache_dir(files, cache_dir)
     try:
-        dbd = dbdreader.MultiDBD(filenames=files, cacheDir=cache_dir)
+        dbd = dbdreader.MultiDBD(filenames=files, cacheDir=cache)
     except Exception as exc:
         raise ConfigError(pattern, "<file>", f"dbdreader cannot read: {exc}") from None
     have = set(dbd.parameterNames.get("eng", [])) | set(dbd.parameterNames.get("sci", []))
+    mapping = dict(SLOCUM_LOGGING, **(logging or {}))
+    pump = mapping.pop("pump_cc", None)
     streams = {}
-    for name, (col, scale) in SLOCUM_MAP.items():
+    for col, (name, scale, offset) in mapping.items():
         if name in have:
             t, v = dbd.get(name)
-            v = np.asarray(v, float) * scale
-            if col == "heading_deg":
-                v = wrap_360(v)
-            streams[col] = (np.asarray(t, float), v)
-    for name in ("m_de_oil_vol", "m_ballast_pumped"):
+            v = scale * (np.asarray(v, float) - offset)
+            streams[col] = (np.asarray(t, float), wrap_360(v) if col == "heading_deg" else v)
+    for name, scale, offset in ([pump] if pump else [(n, 1.0, 0.0) for n in SLOCUM_PUMP]):
         if name in have:
             t, v = dbd.get(name)
             if np.any(np.isfinite(v)) and len(v) > 1:
-                streams["pump_cc"] = (np.asarray(t, float), np.asarray(v, float))
+                streams["pump_cc"] = (np.asarray(t, float), scale * (np.asarray(v, float) - offset))
                 break
     if "depth_m" not in streams:
-        raise ConfigError(pattern, "m_depth", "not in the files")
+        raise ConfigError(pattern, mapping["depth_m"][0], "not in the files")
     fixes = (np.zeros(0), np.zeros(0), np.zeros(0))
     if {"m_gps_lat", "m_gps_lon"} <= have:
         t, lat, lon = dbd.get_sync("m_gps_lat", "m_gps_lon")
@@ -222,8 +269,11 @@ def load_slocum(pattern: str, cache_dir: str | None = None) -> Measured:
         streams["temperature_c"] = (t, temp)
         streams["salinity_psu"] = (t, sp)
         streams["density_kgm3"] = (t, gsw.rho(sa, ct, p_dbar))
-    meta = {"source": "slocum", "files": ", ".join(Path(f).name for f in files)}
-    return align(streams, fixes, meta, pattern)
+    meta = {"source": "slocum", "files": ", ".join(Path(f).name for f in files), "cache_dir": cache}
+    m = align(streams, fixes, meta, pattern)
+    m.logged = {n: tuple(np.asarray(a, float) for a in dbd.get(n)) for n in SLOCUM_CURRENT if n in have}
+    dbd.close()
+    return m
 
 
 def _slocum_deg(v: np.ndarray) -> np.ndarray:
@@ -232,14 +282,15 @@ def _slocum_deg(v: np.ndarray) -> np.ndarray:
     return np.where(np.abs(v) > 180.0, np.nan, v)
 
 
-def load_measured(path: str | Path) -> Measured:
-    """Dispatch on what PATH is: a bag directory or .mcap, a CSV, or Slocum .dbd/.ebd (file or glob)."""
+def load_measured(path: str | Path, vehicle=None, cache_dir: str | Path | None = None) -> Measured:
+    """Dispatch on what PATH is: a bag directory or .mcap, a CSV, or Slocum .dbd/.ebd (file or glob; the
+    vehicle's `logging:` block maps the channels, `cache_dir` holds the .cac files, see find_cache_dir)."""
     p = Path(path)
     s = str(path)
     if s.endswith((".dbd", ".ebd", ".sbd", ".tbd", "bd")) or any(ch in s for ch in "*?["):
         if s.endswith((".dbd", ".ebd")) and p.exists():
             s = str(p.with_suffix("")) + ".[de]bd"
-        return load_slocum(s)
+        return load_slocum(s, cache_dir, vehicle.logging if vehicle is not None else None)
     if p.is_dir() or s.endswith(".mcap"):
         return load_bag(p)
     if not p.exists():

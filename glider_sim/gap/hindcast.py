@@ -31,7 +31,7 @@ from scipy.stats import median_abs_deviation
 
 from .. import dynamics as dyn
 from ..effects import resolve_effects
-from ..frames import wrap_180, wrap_360
+from ..frames import rotation, wrap_180, wrap_360
 from ..simulator import PROFILE_DZ_M
 from ..vehicle import Vehicle
 from .data import Measured
@@ -41,7 +41,10 @@ WINDOW_S = 600.0           # hindcast window length
 BURN_IN_S = 60.0           # fit-run windows: rows left out while a candidate's equilibrium settles
 H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surface or below 0.35 m/s (the
                                # kernel shortens them further when stability needs it)
-NOUT = 12                  # north, east, depth, roll, pitch, heading, speed, mode, tw_n, tw_e, free_t, free_z
+# per output row: north, east, depth, roll, pitch, heading, speed through water, contact mode, horizontal
+# speed through water, its direction less the heading (rad), angle of attack (rad), depth rate (+ down)
+NOUT = 12
+O_SPEED, O_MODE, O_UH, O_DCHI, O_AOA, O_ZDOT = 6, 7, 8, 9, 10, 11
 DYNAMIC_CHANNELS = ("depth", "pitch", "roll", "heading", "speed")
 
 
@@ -69,10 +72,10 @@ class ModelSpec:
                 self.wingtip_smooth, self.pitch_bias_deg if self.pitch_drives else 0.0)
 
 
-def model_spec(vehicle: Vehicle, effects: dict, overrides: dict | None = None) -> ModelSpec:
-    """Kernel parameters of `vehicle` with `effects` applied through the effect registry; `overrides` sets
-    parameter-vector entries directly (calibration: index -> value)."""
-    t = resolve_effects(vehicle, effects, overrides)
+def model_spec(vehicle: Vehicle, effects: dict, calibration: dict | None = None) -> ModelSpec:
+    """Kernel parameters of `vehicle` (its own effects, then the `calibration` values, glider_sim.priors) with
+    `effects` applied through the effect registry."""
+    t = resolve_effects(vehicle, effects, calibration)
     P = t.params
     cur = (P[dyn.Param.CUR_E], P[dyn.Param.CUR_N], P[dyn.Param.SHEAR_E], P[dyn.Param.SHEAR_N])
     return ModelSpec(P, t.offsets["pump_cc"], t.offsets["battery_mm"], t.wingtip_missed_step_fraction,
@@ -126,10 +129,11 @@ def _filled(v: np.ndarray, default: float = 0.0) -> np.ndarray:
 
 def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
     """u_in per row interval (mean of its two ends): true pump m³ and battery m (reported + effect
-    offsets), lateral battery / roll mass m, true wingtip rad. Missed wingtip steps: each executed
+    offsets), lateral battery / roll mass m, true wingtip and rudder rad. Missed wingtip steps: each executed
     step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀) (glider_sim.actuators.WingtipStepper)."""
     pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
     roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
+    rudder = _filled(m.col("rudder_deg"))
     if spec.wingtip_loss > 0.0 and "wingtip" in vehicle.actuators:
         if spec.wingtip_smooth:        # differentiable mean: every step keeps (1 − f) of its travel
             wing = wing[0] + (1.0 - spec.wingtip_loss) * (wing - wing[0])
@@ -140,7 +144,7 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
         pump + spec.pump_offset_cc, batt + spec.battery_offset_mm,
         battery_y_mm=roll_mass if lateral_battery else 0.0,
         roll_mass_mm=0.0 if lateral_battery else roll_mass,
-        wingtip_deg=wing)))
+        wingtip_deg=wing, rudder_deg=rudder)))
     U[:-1] = 0.5 * (U[:-1] + U[1:])
     return U
 
@@ -166,13 +170,31 @@ def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float) -> np.n
 # ---- the kernel loop --------------------------------------------------------------------------
 
 @njit(cache=True)
+def _flight_outputs(x, mode, out_row):
+    """Speed through water, horizontal speed and its direction relative to the heading, angle of attack and
+    depth rate through water of state x (water-relative body velocity, Fossen 2011 §10.3); 0 at rest."""
+    out_row[O_SPEED] = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
+    out_row[O_MODE] = mode
+    if mode == dyn.RESTING:
+        out_row[O_UH] = out_row[O_DCHI] = out_row[O_AOA] = out_row[O_ZDOT] = 0.0
+        return
+    R = rotation(x[3], x[4], x[5])
+    vn = R[0, 0] * x[6] + R[0, 1] * x[7] + R[0, 2] * x[8]
+    ve = R[1, 0] * x[6] + R[1, 1] * x[7] + R[1, 2] * x[8]
+    out_row[O_UH] = math.sqrt(vn * vn + ve * ve)
+    d = math.atan2(ve, vn) - x[5]
+    out_row[O_DCHI] = math.atan2(math.sin(d), math.cos(d))
+    out_row[O_AOA] = math.atan2(x[8], x[6])
+    out_row[O_ZDOT] = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
+
+
+@njit(cache=True)
 def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep, h_surf,
                  surf_zone, out):
     """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths)."""
     x = np.zeros(12)
     info = np.zeros(dyn.NINFO)
     mode = dyn.FREE
-    cum = np.zeros(4)                   # through-water north, east; time free; ∫depth dt while free
     r = 0
     ok = True
     for w in range(starts.shape[0]):
@@ -183,29 +205,17 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
         else:
             x[:] = x_init[w]
             mode = dyn.FREE
-            cum[:] = 0.0
         for k in range(lengths[w]):
             i = i0 + k
             out[r, 0:6] = x[0:6]
-            out[r, 6] = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
-            out[r, 7] = mode
-            out[r, 8:12] = cum
+            _flight_outputs(x, mode, out[r])
             r += 1
             if k == lengths[w] - 1:
                 break
             dt = t[i + 1] - t[i]
             slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation lightly damped
             h = h_surf if (x[2] < surf_zone or slow) else h_deep
-            n0, e0, z0 = x[0], x[1], x[2]
-            resting = mode == dyn.RESTING
             mode = dyn.advance(x, mode, t[i], dt, h, U[i], P, prof, dz, sb_n, sb_e, sb_d, info)
-            if not resting:
-                zm = 0.5 * (z0 + x[2])
-                cn, ce = dyn.water_current(P, prof, dz, max(zm, 0.0))
-                cum[0] += x[0] - n0 - cn * dt
-                cum[1] += x[1] - e0 - ce * dt
-                cum[2] += dt
-                cum[3] += zm * dt
             if (not np.all(np.isfinite(x)) or abs(x[3]) > 2.1 or abs(x[4]) > 1.5
                     or x[6] * x[6] + x[7] * x[7] + x[8] * x[8] > 9.0
                     or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
@@ -310,7 +320,9 @@ def make_context(m: Measured, vehicle: Vehicle, seg: Segments, window_s: float =
 
 SETTLE_S = 60.0
 # actuator moves this large (inflections) unsettle the flight
-STILL = {"pump_cc": 50.0, "battery_mm": 8.0, "wingtip_deg": 5.0, "roll_mass_mm": 8.0}
+# (the rudder is a modelled input that a heading autopilot moves all the time: only a hard-over reversal
+# counts)
+STILL = {"pump_cc": 50.0, "battery_mm": 8.0, "wingtip_deg": 5.0, "roll_mass_mm": 8.0, "rudder_deg": 20.0}
 
 
 def settled_rows(m: Measured, settle_s: float = SETTLE_S) -> np.ndarray:
@@ -460,7 +472,10 @@ def _run_longitudinal(ctx: "Context", spec: ModelSpec, windows: "Windows", U: np
         out[r:r + n, 3] = np.radians(_filled(m.col("roll_deg"))[i])
         out[r:r + n, 4] = theta[i]
         out[r:r + n, 5] = np.radians(_filled(m.col("heading_deg"))[i])
-        out[r:r + n, 6] = speed[i]
+        out[r:r + n, O_SPEED] = speed[i]
+        out[r:r + n, O_UH] = np.sqrt(np.maximum(speed[i] ** 2 - zdot[i] ** 2, 0.0))
+        out[r:r + n, O_AOA] = theta[i] - np.arcsin(np.clip(-zdot[i] / np.maximum(speed[i], 1e-9), -1.0, 1.0))
+        out[r:r + n, O_ZDOT] = zdot[i]
         r += n
     return True
 
@@ -546,30 +561,30 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
             res.window[c] = np.concatenate(win)
     if position is not None and len(position.pairs):
         pred = position.predict(spec)
-        # each pair scaled to a common POSITION_REF_M uncertainty: σ² = 2σ_gps² + (DR_FRACTION·distance)²
-        distance = np.hypot(position.D[:, 0], position.D[:, 1])
-        sigma = np.sqrt(2.0 * position.gps_sigma ** 2 + (DR_FRACTION * distance) ** 2)
-        res.values["position"] = ((pred - position.gps) * (POSITION_REF_M / sigma)[:, None]).ravel()
+        # each dive scaled to a common POSITION_REF_M uncertainty (PositionBasis.sigma)
+        scale = POSITION_REF_M / position.sigma()
+        res.values["position"] = ((pred - position.gps) * scale[:, None]).ravel()
         res.rows["position"] = np.repeat(position.rows, 2)
         res.model["position"] = pred.ravel()
     return res
 
 
-# ---- dead reckoning between GPS fixes ------------------------------------------------------------
+# ---- dead reckoning over each dive, between the GPS fixes before and after it ----------------------
 
-MIN_FIX_SPACING_S = 120.0
-DR_FRACTION = 0.05         # dead-reckoning resolution of the hindcast: 5 % of the distance flown (turns)
+DIVE_DEPTH_M = 3.0         # fixes with a dive deeper than this between them bracket a dive
+DR_FRACTION = 0.05         # dead-reckoning resolution of the hindcast: 5 % of the distance flown (speed)
 POSITION_REF_M = 10.0      # position residuals are expressed at this common uncertainty
-MIN_PAIR_DISTANCE_M = 50.0 # fix pairs must span this much dead-reckoned travel through the water
 
 
 @dataclass
 class PositionBasis:
-    """What the position channel needs from a full run, per pair of consecutive GPS fixes:
-    through-water displacement D (north, east), time free T and ∫depth dt Z (both excluding seabed
-    rest). The current and the compass bias act analytically: Δ = Rot(−b)·D + c·T + s·Z, because a
-    uniform current does not change the water-relative motion (Fossen 2011 §10.3) and a compass bias
-    only rotates the heading the run was started from."""
+    """What the position channel needs from a full run, per dive: the last GPS fix before it and the first
+    after it (as glider operators estimate the depth-averaged current), the through-water displacement
+    D = ∫ u_h (cos, sin)(ψ_measured + Δχ) dt (north, east) with the modelled horizontal speed u_h and drift
+    angle Δχ and the measured heading, the time free T and ∫depth dt Z (both excluding seabed rest). The
+    current and the compass bias act analytically: Δ = Rot(−b)·D + c·T + s·Z, because a uniform current
+    does not change the water-relative motion (Fossen 2011 §10.3) and a compass bias only rotates the
+    measured heading."""
     pairs: np.ndarray              # (k, 2) fix indices
     D: np.ndarray                  # (k, 2)
     T: np.ndarray                  # (k,)
@@ -583,68 +598,94 @@ class PositionBasis:
         return cls(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
                    np.zeros(0, int))
 
-    def predict(self, spec: ModelSpec) -> np.ndarray:
+    def rotated(self, spec: ModelSpec) -> np.ndarray:
+        """D with the heading corrected for the compass bias b: ψ_true = ψ_read − b rotates D by −b."""
         b = math.radians(spec.compass_bias_deg)
         c, s = math.cos(b), math.sin(b)
-        dn = c * self.D[:, 0] + s * self.D[:, 1]      # heading ψ_true = ψ_read − b: rotate by −b
-        de = -s * self.D[:, 0] + c * self.D[:, 1]
+        return np.column_stack([c * self.D[:, 0] + s * self.D[:, 1], -s * self.D[:, 0] + c * self.D[:, 1]])
+
+    def predict(self, spec: ModelSpec) -> np.ndarray:
         ce, cn, se, sn = spec.current_en
-        return np.column_stack([dn + cn * self.T + sn * self.Z, de + ce * self.T + se * self.Z])
+        d = self.rotated(spec)
+        return np.column_stack([d[:, 0] + cn * self.T + sn * self.Z, d[:, 1] + ce * self.T + se * self.Z])
+
+    def sigma(self) -> np.ndarray:
+        """1σ per component of each dive's displacement: σ² = 2σ_gps² + (DR_FRACTION·distance)²."""
+        return np.sqrt(2.0 * self.gps_sigma ** 2 + (DR_FRACTION * np.hypot(self.D[:, 0], self.D[:, 1])) ** 2)
+
+
+def dive_pairs(m: Measured, depth: np.ndarray) -> list[tuple[int, int]]:
+    """(last fix before, first fix after) each dive: consecutive fixes with a depth beyond DIVE_DEPTH_M
+    between them."""
+    if len(m.fix_t) < 2:
+        return []
+    idx = np.searchsorted(m.t, m.fix_t)
+    pairs = []
+    for j in range(len(m.fix_t) - 1):
+        a, b = idx[j], idx[j + 1]
+        if b > a and np.nanmax(depth[a:b]) > DIVE_DEPTH_M:
+            pairs.append((j, j + 1))
+    return pairs
 
 
 def position_basis(ctx: Context, full: Run) -> PositionBasis:
     m = ctx.m
-    if len(m.fix_t) < 2 or not full.ok:
+    pairs = dive_pairs(m, ctx.depth_ref)
+    if not pairs or not full.ok:
         return PositionBasis.empty()
-    # cumulative series on the run's (window-major, chained) rows; keep the last entry per data row
-    rows = full.rows
-    last = {}
-    for r, i in enumerate(rows):
-        last[i] = r
-    keys = np.array(sorted(last))
-    sel = np.array([last[i] for i in keys])
-    tt = m.t[keys]
-    cum = full.out[sel][:, 8:12]
-    chain_id = np.zeros(len(rows), int)      # fixes are only paired inside one chained stretch
-    cid, r = 0, 0
-    for w, n in enumerate(full.windows.lengths):
-        if not full.windows.chain[w]:
-            cid += 1
-        chain_id[r:r + n] = cid
-        r += n
-    cid_rows = chain_id[sel]
-    keep = [0]
-    for j in range(1, len(m.fix_t)):
-        if m.fix_t[j] - m.fix_t[keep[-1]] >= MIN_FIX_SPACING_S:
-            keep.append(j)
-    keep = np.array(keep)
-    ok = (m.fix_t[keep] >= tt[0]) & (m.fix_t[keep] <= tt[-1])
-    keep = keep[ok]
-    pairs, D, T, Z, G, R = [], [], [], [], [], []
-    for a, b in zip(keep[:-1], keep[1:]):
-        ia = min(np.searchsorted(tt, m.fix_t[a]), len(tt) - 1)
-        ib = min(np.searchsorted(tt, m.fix_t[b]), len(tt) - 1)
-        if cid_rows[ia] != cid_rows[ib]:
-            continue
-        ca = np.array([np.interp(m.fix_t[a], tt, cum[:, k]) for k in range(4)])
-        cb = np.array([np.interp(m.fix_t[b], tt, cum[:, k]) for k in range(4)])
-        d = cb - ca
-        if math.hypot(d[0], d[1]) < MIN_PAIR_DISTANCE_M:
-            continue            # fixes of one surfacing: the hindcast's drift at the surface is not resolved
-        pairs.append((a, b))
+    n = len(m.t)
+    out = np.full((n, NOUT), np.nan)
+    out[full.rows] = full.out                       # the last run row of each data row (windows share ends)
+    psi = np.radians(_filled(m.col("heading_deg"))) + out[:, O_DCHI]
+    uh = out[:, O_UH]
+    free = (out[:, O_MODE] != dyn.RESTING).astype(float)
+    series = np.column_stack([uh * np.cos(psi), uh * np.sin(psi), free, free * ctx.depth_ref])
+    good = np.all(np.isfinite(series), axis=1)
+    cum = cumulative_trapezoid(np.nan_to_num(series), m.t, axis=0, initial=0.0)
+    bad = np.cumsum(~good)
+    keep, D, T, Z, G, R = [], [], [], [], [], []
+    for a, b in pairs:
+        ta, tb = m.fix_t[a], m.fix_t[b]
+        ia, ib = np.searchsorted(m.t, ta), min(np.searchsorted(m.t, tb), n - 1)
+        if ia >= n or bad[ib] - bad[max(ia - 1, 0)] > 0:
+            continue                                # the model did not fly all of this dive
+        d = np.array([np.interp(tb, m.t, cum[:, k]) - np.interp(ta, m.t, cum[:, k]) for k in range(4)])
+        keep.append((a, b))
         D.append(d[0:2])
         T.append(d[2])
         Z.append(d[3])
         G.append((m.fix_north[b] - m.fix_north[a], m.fix_east[b] - m.fix_east[a]))
-        R.append(keys[ib])
-    if not pairs:
+        R.append(ib)
+    if not keep:
         return PositionBasis.empty()
     gps_sigma = 5.0
     if len(m.fix_north) > 10:
         d2 = np.concatenate([np.diff(m.fix_north, 2), np.diff(m.fix_east, 2)])
         gps_sigma = max(float(median_abs_deviation(d2, scale="normal")) / math.sqrt(6.0), 2.0)
-    return PositionBasis(np.array(pairs), np.array(D), np.array(T), np.array(Z), np.array(G), np.array(R),
+    return PositionBasis(np.array(keep), np.array(D), np.array(T), np.array(Z), np.array(G), np.array(R),
                          gps_sigma)
+
+
+def dive_currents(ctx: Context, basis: PositionBasis, spec: ModelSpec) -> list[dict]:
+    """The depth-averaged current of each dive, c = (GPS displacement − Rot(−b)·D)/T, with its 1σ per
+    component (sigma()/T), beside the logger's own estimate where the files carry one (Slocum m_water_vx/vy:
+    the first value logged after the dive's closing fix, within 10 min)."""
+    m = ctx.m
+    rows = []
+    d = basis.rotated(spec)
+    for k, (a, b) in enumerate(basis.pairs):
+        c = (basis.gps[k] - d[k]) / basis.T[k]
+        sig = basis.sigma()[k] / basis.T[k]
+        row = {"dive": k + 1, "t_start_s": float(m.fix_t[a]), "t_end_s": float(m.fix_t[b]),
+               "duration_s": float(m.fix_t[b] - m.fix_t[a]), "time_free_s": float(basis.T[k]),
+               "through_water_m": float(np.hypot(*basis.D[k])), "current_east_mps": float(c[1]),
+               "current_north_mps": float(c[0]), "sigma_east_mps": float(sig), "sigma_north_mps": float(sig)}
+        for name in ("m_water_vx", "m_water_vy", "m_initial_water_vx", "m_initial_water_vy"):
+            t, v = m.logged.get(name, (np.zeros(0), np.zeros(0)))
+            after = (t > m.fix_t[b] - 1.0) & (t <= m.fix_t[b] + 600.0) & np.isfinite(v)
+            row[name] = float(v[after][0]) if after.any() else math.nan
+        rows.append(row)
+    return rows
 
 
 def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:

@@ -80,12 +80,7 @@ def _markdown(r: dict, plots: list, title: str) -> str:
                                                           "altitude_m") if m.has(c)),
           ""]
     if r["calibration"]:
-        L += ["## Calibration (`--calibrate`)", "", "| parameter | input | fitted |", "|---|---|---|"]
-        P0 = ctx.vehicle.param_vector()
-        from .search import CALIBRATION
-        for name, value in r["calibration"].items():
-            L.append(f"| {name} | {_fmt(float(P0[CALIBRATION[name][0]]))} | {_fmt(value)} |")
-        L.append("")
+        L += calibration_table(r["calibration"], ctx.vehicle)
     L += ["## Named effects", ""]
     if r["named_effects"]:
         L += ["| effect | parameters (± 1σ) | ΔIC | residual explained |", "|---|---|---|---|"]
@@ -151,6 +146,44 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     if plots:
         L += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     return "\n".join(L)
+
+
+def calibration_lines(cal: dict) -> list[str]:
+    """One line per calibrated parameter: prior -> posterior ± sd, or why it is held at its prior."""
+    out = []
+    for name in cal["values"]:
+        p = cal["prior"][name]
+        spread = f"{100 * p['sd']:.0f} %" if p["dist"] == "lognormal" else _fmt(p["sd"])
+        head = f"{name}: prior {_fmt(p['value'])} ± {spread}"
+        if name in cal["held"]:
+            out.append(f"{head}; {cal['held'][name]}")
+        else:
+            flag = " (AT ITS BOUND)" if name in cal["at_bound"] else ""
+            out.append(f"{head} -> {_fmt(cal['values'][name])} ± {_fmt(cal['posterior_sd'][name])}{flag}")
+    for c in cal["correlations"]:
+        out.append(f"posterior correlation {c['a']} ~ {c['b']}: {c['rho']:+.2f}")
+    return out
+
+
+def calibration_table(cal: dict, vehicle) -> list[str]:
+    L = ["## Calibration (`--calibrate`, MAP with the vehicle's priors)", "",
+         "| parameter | prior (± 1σ) | posterior (± 1σ) | note |", "|---|---|---|---|"]
+    for name in cal["values"]:
+        p = cal["prior"][name]
+        spread = f"{100 * p['sd']:.0f} %" if p["dist"] == "lognormal" else _fmt(p["sd"])
+        if name in cal["held"]:
+            L.append(f"| {name} | {_fmt(p['value'])} ± {spread} | – | {cal['held'][name]} |")
+        else:
+            note = "**at its bound**" if name in cal["at_bound"] else ""
+            L.append(f"| {name} | {_fmt(p['value'])} ± {spread} | {_fmt(cal['values'][name])} ± "
+                     f"{_fmt(cal['posterior_sd'][name])} | {note} |")
+    L.append("")
+    if cal["correlations"]:
+        L += ["Posterior correlations beyond ±0.9: " + ", ".join(
+            f"{c['a']} ~ {c['b']} {c['rho']:+.2f}" for c in cal["correlations"]), ""]
+    source = {n: vehicle.priors[n].source for n in cal["values"] if n in vehicle.priors}
+    L += ["Prior sources: " + "; ".join(f"{n}: {s}" for n, s in source.items()), ""]
+    return L
 
 
 def _locate_table(loc: dict) -> list:

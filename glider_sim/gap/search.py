@@ -1,4 +1,4 @@
-"""Steps 3 and 5: calibration of baseline parameters and the greedy search over the effect library.
+"""Step 5: the greedy search over the effect library (step 3, the calibration, is in gap.calibrate).
 
 Every candidate is fitted with scipy.optimize.least_squares through the hindcast. Candidates are
 compared with an information criterion in which each residual channel keeps its own unknown
@@ -26,8 +26,6 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import median_abs_deviation
 
-from .. import dynamics as dyn
-from ..config import ConfigError
 from ..effects import REGISTRY, EffectSpec
 from . import hindcast as hc
 
@@ -77,35 +75,6 @@ class Candidate:
 CANDIDATES = [Candidate(spec) for spec in REGISTRY.values()]
 CANDIDATE = {c.name: c for c in CANDIDATES}
 
-# --calibrate names: baseline vehicle parameters (kernel parameter index, YAML location, fit mode)
-CALIBRATION = {
-    "K_D0": (dyn.Param.KD0, ("hydrodynamics", "K_D0"), "factor"),      # parasitic drag
-    "K_D": (dyn.Param.KD, ("hydrodynamics", "K_D"), "factor"),         # induced drag
-    "K_L": (dyn.Param.KL, ("hydrodynamics", "K_L"), "factor"),         # lift slope
-    "K_M": (dyn.Param.KM, ("hydrodynamics", "K_M"), "factor"),         # pitch moment slope
-    "K_M0": (dyn.Param.KM0, ("hydrodynamics", "K_M0"), "offset"),      # pitch moment at zero AoA
-    "neutral_volume_m3": (dyn.Param.V0, ("neutral_volume_m3",), "volume"),   # net mass/volume (ballasting)
-}
-AUTO_CALIBRATION = ("K_D0", "neutral_volume_m3", "K_L")
-
-
-def parse_calibrate(text: str | None) -> tuple:
-    if not text:
-        return ()
-    names = []
-    for name in (n.strip() for n in text.split(",")):
-        if not name:
-            continue
-        if name == "auto":
-            names.extend(AUTO_CALIBRATION)
-        elif name in CALIBRATION:
-            names.append(name)
-        else:
-            raise ConfigError("--calibrate", name,
-                              f"unknown parameter (known: auto, {', '.join(CALIBRATION)})")
-    return tuple(dict.fromkeys(names))
-
-
 def progress(iterable, desc: str, total: int | None = None, enabled: bool = True):
     """tqdm progress bar on stderr (silent when not enabled)."""
     if not enabled:
@@ -119,16 +88,16 @@ def progress(iterable, desc: str, total: int | None = None, enabled: bool = True
 class Evaluator:
     """Residuals for a given effects mapping, with the fit runs cached by their dynamic parameters."""
 
-    def __init__(self, ctx: hc.Context, overrides: dict | None = None, fit_budget_s: float = FIT_BUDGET_S):
+    def __init__(self, ctx: hc.Context, calibration: dict | None = None, fit_budget_s: float = FIT_BUDGET_S):
         self.ctx = ctx
-        self.overrides = dict(overrides or {})
+        self.calibration = dict(calibration or {})       # calibrated vehicle parameters, name -> value
         self.fit_budget_s = fit_budget_s
         self.smooth_wingtip = False
         self._cache: dict = {}
         self.reference(())
 
     def spec(self, effects: dict) -> hc.ModelSpec:
-        spec = hc.model_spec(self.ctx.vehicle, effects, self.overrides)
+        spec = hc.model_spec(self.ctx.vehicle, effects, self.calibration)
         spec.wingtip_smooth = self.smooth_wingtip
         spec.pitch_drives = self.ctx.longitudinal
         return spec
@@ -233,13 +202,14 @@ def noise_floor(ctx: hc.Context, res: hc.Residuals | None = None, basis=None) ->
 
 
 def effective_n(res: hc.Residuals, ctx: hc.Context) -> dict:
-    """Independent pieces per channel: distinct windows (GPS pairs for position) it has rows in."""
+    """Independent pieces per channel: distinct windows it has rows in (position: two per dive)."""
     win_of_row = np.zeros(len(ctx.m.t), int)
     for w, (s, n) in enumerate(zip(ctx.windows.starts, ctx.windows.lengths)):
         win_of_row[s:s + n] = w
     out = {}
     for c, rows in res.rows.items():
-        out[c] = max(len(rows) // 2, 1) if c == "position" else max(len(np.unique(win_of_row[rows])), 1)
+        out[c] = len(rows) if c == "position" else max(len(np.unique(win_of_row[rows])), 1)   # position: the
+        # east and north displacement of each dive
     return out
 
 
@@ -435,8 +405,10 @@ def observable(ctx: hc.Context, ev: Evaluator) -> dict:
         elif c.name == "thermal_expansion" and t_span < 1.0:
             reason = ("no temperature variation measured" if not m.has("temperature_c")
                       else f"temperature range {t_span:.1f} °C < 1 °C")
-        elif c.name in ("ocean_current", "compass_bias") and pairs < 3:
-            reason = f"{pairs} GPS fix pairs (< 3)"
+        elif c.name == "ocean_current" and pairs < 1:
+            reason = "no dive between two GPS fixes"
+        elif c.name == "compass_bias" and pairs < 2:
+            reason = f"{pairs} dive(s) between GPS fixes (< 2: the bias and the current are not separable)"
         elif c.name == "cg_lateral_offset" and not m.has("roll_deg"):
             reason = "roll not measured"
         elif c.name == "battery_position_bias" and not m.has("battery_mm"):
@@ -454,44 +426,3 @@ def observable(ctx: hc.Context, ev: Evaluator) -> dict:
             reason = "wingtips not moved"
         out[c.name] = reason
     return out
-
-
-def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False) -> dict:
-    """Fit baseline parameters (CALIBRATION) before the search; returns {name: value} and sets
-    ev.overrides. Drag/lift/moment slopes are fitted as factors, the neutral volume in cc, starting
-    from the vehicle re-ballasted for the measured density."""
-    if not names:
-        return {}
-    ctx = ev.ctx
-    P0 = ctx.vehicle.param_vector()
-    search = Search(ev, floors)
-    w = search.weights(ev.residuals({}))
-
-    def overrides(x):
-        out = {}
-        for name, v in zip(names, x):
-            idx, _, mode = CALIBRATION[name]
-            out[idx] = (P0[idx] * math.exp(v) if mode == "factor"
-                        else P0[idx] + (v * 1e-6 if mode == "volume" else v))
-        return out
-
-    def fun(x):
-        ev.overrides = overrides(x)
-        return search.vector(ev.residuals({}), w)
-    modes = [CALIBRATION[n][2] for n in names]
-    scale = np.array([0.2 if mode == "factor" else (50.0 if mode == "volume" else 0.1) for mode in modes])
-    x0 = np.zeros(len(names))
-    rho = ctx.m.col("density_kgm3")
-    if "neutral_volume_m3" in names and np.any(np.isfinite(rho)):
-        # start from the vehicle re-ballasted for the measured water: V0 = m / median(ρ)
-        v0 = ctx.vehicle.total_mass / float(np.nanmedian(rho))
-        x0[names.index("neutral_volume_m3")] = (v0 - P0[dyn.Param.V0]) * 1e6
-    # bounds: factors within ×/÷ 4, the neutral volume within ±3 L, moment offsets within ±2 (N m s²/m²)
-    lim = np.array([math.log(4.0) if mode == "factor" else (3000.0 if mode == "volume" else 2.0)
-                    for mode in modes])
-    x0 = np.clip(x0, -0.99 * lim, 0.99 * lim)
-    sol = least_squares(lambda z: fun(z * scale), x0 / scale, bounds=(-lim / scale, lim / scale),
-                        diff_step=1e-2, max_nfev=40, xtol=1e-4, ftol=1e-6)
-    ev.overrides = overrides(sol.x * scale)
-    ev.reference(())
-    return {name: float(ev.overrides[CALIBRATION[name][0]]) for name in names}

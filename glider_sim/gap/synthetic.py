@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import Section, load_yaml
 from ..effects import REGISTRY
+from ..environment import Environment
 from ..scenario import ScenarioRunner, load_scenario
 from ..vehicle import Vehicle, parse_vehicle
 
@@ -52,6 +54,36 @@ def generate(scenario_path: str | Path, vehicle: Vehicle, effects: dict, seed: i
             row["depth_m"] += dz
             row["pressure_dbar"] += dz * sc.environment.density(max(row["depth_m"], 0.0)) * 9.81 / 1e4
     meta = {"vehicle": vehicle.name, "source": f"synthetic: {Path(scenario_path).name}, seed {seed}",
+            "origin_lat_deg": sc.environment.origin_lat_deg, "origin_lon_deg": sc.environment.origin_lon_deg}
+    return rows, meta
+
+
+def generate_mission(mission_path: str | Path, effects: dict, seed: int = 0, cycles: int | None = None,
+                     period_s: float = 10.0, current: bool = True, noise: bool = True,
+                     keep_truth: bool = False) -> tuple[list[dict], dict]:
+    """The measured-data table of a closed-loop mission (glider_control.runner.MissionRunner) flown with
+    hidden `effects` on its vehicle and SENSOR_NOISE: the readings the controller received every period_s
+    and at every GPS fix. `cycles` overrides the mission's; `current=False` removes the environment's
+    current (a clean water column)."""
+    from glider_control.config import load_mission
+    from glider_control.runner import MissionRunner
+    mission = load_mission(mission_path)
+    sc = mission.scenario
+    sc.vehicle = noisy_vehicle(sc.vehicle, effects, noise)
+    sc.seed = seed
+    if cycles is not None:
+        mission.config.cycles = int(cycles)
+    if not current:
+        env = dict(load_yaml(mission_path).get("environment") or {})
+        env.pop("current", None)
+        env.setdefault("density", {"kind": "constant", "value_kgm3": sc.vehicle.reference_density})
+        sc.environment = Environment.from_config(Section(env, mission_path, "environment"))
+    runner = MissionRunner(mission, table_period_s=period_s).run()
+    rows = runner.table
+    if not keep_truth:
+        rows = [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in rows]
+    meta = {"vehicle": sc.vehicle.name, "source": f"synthetic: {Path(mission_path).name} (closed loop), "
+            f"{mission.config.cycles} cycles, {period_s:g} s rows, seed {seed}",
             "origin_lat_deg": sc.environment.origin_lat_deg, "origin_lon_deg": sc.environment.origin_lon_deg}
     return rows, meta
 

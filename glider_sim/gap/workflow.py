@@ -10,14 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..actuators import ACTUATOR_COLUMNS
+from ..priors import CALIBRATABLE, write_calibration
 from ..vehicle import Vehicle
 from . import hindcast as hc
+from .calibrate import calibrate, parse_calibrate
 from .data import Measured, load_measured
 from .locate import locate, residual_shape
 from .search import (
     AMBIGUITY_COS,
     AMBIGUITY_IC,
-    CALIBRATION,
     CANDIDATE,
     CANDIDATES,
     DETECT_SIGMA,
@@ -26,10 +28,8 @@ from .search import (
     UNITS,
     Evaluator,
     Search,
-    calibrate,
     noise_floor,
     observable,
-    parse_calibrate,
     progress,
 )
 from .segment import segment
@@ -54,13 +54,14 @@ class Found:
 
 
 def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: str | tuple | None = None,
-            show_progress: bool = False) -> dict:
+            show_progress: bool = False, cache_dir: str | Path | None = None) -> dict:
     """Run the steps except writing files; returns the result mapping (see `report.write`)."""
     t_start = time.perf_counter()
     names = (parse_calibrate(calibrate_names) if isinstance(calibrate_names, (str, type(None)))
              else tuple(calibrate_names))
-    m = measured if isinstance(measured, Measured) else load_measured(measured)      # 1. align
-    seg = segment(m)                                                                  #    and segment
+    # 1. align and segment
+    m = measured if isinstance(measured, Measured) else load_measured(measured, vehicle, cache_dir)
+    seg = segment(m)
     ctx = hc.make_context(m, vehicle, seg)
     ev = Evaluator(ctx)                                                               # 2. hindcast
     res_input = ev.residuals({}, full=True)
@@ -70,6 +71,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     floors = noise_floor(ctx, ev.residuals({}, full=True) if names else res_input, ev.basis)
     search = Search(ev, floors, show_progress)
     obs = observable(ctx, ev)
+    obs.update(covered(vehicle, calibration))
     found = search_library(ev, search, obs, floors, show_progress)                   # 5. search
     res_cal = ev.residuals({}, full=True) if names else res_input
     res_after = ev.residuals(found.effects, full=True)
@@ -95,8 +97,8 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
                            if c != "position"],
         "ambiguous": found.ambiguous,
         "not_testable": {k: v for k, v in obs.items() if v is not None},
-        "unmeasured_inputs": [c for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm")
-                              if not m.has(c) and (c != "wingtip_deg" or vehicle.wingtip)],
+        "unmeasured_inputs": [ACTUATOR_COLUMNS[a] for a in vehicle.actuators
+                              if not m.has(ACTUATOR_COLUMNS[a])],
         "locate_before": locate(ctx, res_input, run_input), "locate_after": locate(ctx, res_after, run_after),
         "segments": seg.count(), "search_log": found.log,
         "model_evaluations": ctx.evaluations, "simulated_s": ctx.seconds_simulated,
@@ -105,6 +107,16 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "_table_before": hc.hindcast_table(ctx, run_input, hc.model_spec(vehicle, {})),
         "_table_after": hc.hindcast_table(ctx, run_after, ev.spec(found.effects)),
     }
+
+
+def covered(vehicle: Vehicle, calibration: dict) -> dict:
+    """Library effects the search leaves out: those the vehicle already carries (their size is a calibration
+    matter) and those a calibrated parameter makes redundant (a trim mismatch is calibrated, not named)."""
+    out = {name: "carried by the vehicle file" for name in vehicle.effects}
+    for name in calibration.get("values", {}):
+        for effect in CALIBRATABLE[name].covers:
+            out[effect] = f"calibrated as {name}"
+    return out
 
 
 def gap_shrink(gap_before: dict, gap_after: dict, floors: dict) -> float:
@@ -259,12 +271,7 @@ def verdict(named: list, remaining: list, gap_after_calibration: bool, ambiguous
 def updated_vehicle_raw(vehicle: Vehicle, effects: dict, calibration: dict) -> dict:
     """The input vehicle YAML mapping with calibrated values written and the named effects enabled."""
     raw = copy.deepcopy(vehicle.raw)
-    for name, value in calibration.items():
-        path = CALIBRATION[name][1]
-        node = raw
-        for key in path[:-1]:
-            node = node.setdefault(key, {})
-        node[path[-1]] = float(value)
+    write_calibration(raw, vehicle, calibration.get("values", {}))
     eff = dict(raw.get("effects") or {})
     for name, params in effects.items():
         eff[name] = {k: float(v) for k, v in params.items()}

@@ -1,4 +1,5 @@
-"""pump_node, battery_node, wingtip_node, roll_mass_node: the engine's actuator emulators on topics.
+"""pump_node, battery_node, wingtip_node, roll_mass_node, rudder_node: the engine's actuator emulators on
+topics.
 
 Each subscribes to its Float64 command topic and to /clock; on every clock tick it steps its emulator
 to the new time (using the latest depth and pressure) and publishes its JointState (position as the
@@ -91,6 +92,7 @@ pump_main = _main("pump")
 battery_main = _main("battery")
 wingtip_main = _main("wingtip")
 roll_mass_main = _main("roll_mass")
+rudder_main = _main("rudder")
 
 if __name__ == "__main__":
     actuator = sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("-") else "pump"
