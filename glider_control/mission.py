@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from glider_sim.frames import local_from_latlon, wrap_pi
+from glider_sim.frames import latlon_from_local, local_from_latlon, wrap_pi
 
 from .config import MissionConfig
 from .guidance import DeadReckoner, FlightModel, course_to
@@ -407,10 +407,22 @@ class MissionController:
             self.dr.current_east_mps = (fixes[-1][2] - fixes[0][2]) / span
 
     def _apply_pending(self) -> None:
+        centre = self.cfg.circle_lat_deg, self.cfg.circle_lon_deg
         for name, value in self.pending.items():
             setattr(self.cfg, name, int(value) if name == "cycles" else value)
             self._log(f"{name} = {value}")
         self.pending = {}
+        if centre != (self.cfg.circle_lat_deg, self.cfg.circle_lon_deg):
+            self._recentre(*centre)
+
+    def _recentre(self, old_lat: float, old_lon: float) -> None:
+        """The watch circle moved: the positions known about the old centre (dead reckoning, fixes)
+        are re-expressed about the new one, so the next course leads to the new circle."""
+        def moved(north: float, east: float) -> tuple[float, float]:
+            return self._local(*latlon_from_local(north, east, old_lat, old_lon))
+        self.dr.north_m, self.dr.east_m = moved(self.dr.north_m, self.dr.east_m)
+        self.fixes = [(t, *moved(n, e)) for t, n, e in self.fixes]
+        self.surface_fixes = [(t, *moved(n, e)) for t, n, e in self.surface_fixes]
 
     def _dive(self, obs: Observation, dt: float) -> None:
         cfg = self.cfg

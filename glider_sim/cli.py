@@ -146,7 +146,8 @@ def _demo(args) -> int:
 
 def _launch(args) -> int:
     from .launcher import launch
-    result = launch(args.config, args.out, single_process=args.single_process, timeout_s=args.timeout)
+    result = launch(args.config, args.out, single_process=args.single_process, timeout_s=args.timeout,
+                    fleet=args.fleet)
     from glider_msgs_py.bag import bag_topics, read_bag
     messages = read_bag(args.out)
     topics = bag_topics(args.out)
@@ -187,7 +188,9 @@ def main(argv=None) -> int:
     p = sub.add_parser("effects", help="list the effect library")
     p.set_defaults(func=_effects)
     p = sub.add_parser("launch", help="run the ROS 2 node graph and record a bag")
-    p.add_argument("--config", required=True, help="ROS 2 params YAML (config/ros/graph.params.yaml)")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--config", help="ROS 2 params YAML (config/ros/graph.params.yaml)")
+    g.add_argument("--fleet", help="fleet YAML: several gliders, a namespace each (config/fleets/*.yaml)")
     p.add_argument("--out", required=True, help="bag directory to create")
     p.add_argument("--single-process", action="store_true")
     p.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import yaml
 
+from glider_msgs_py.names import NAMESPACE
+
 from .config import ConfigError, load_yaml
 from .lockstep import ACK_TIMEOUT_S
 
@@ -47,8 +49,8 @@ def scenario_from_params(params_file: str | Path) -> Path:
     return find_scenario(value, [params_file], field="/**.ros__parameters.scenario")
 
 
-def _node(module: str, params_file: Path, overrides: dict, *args: str) -> list[str]:
-    cmd = [sys.executable, "-m", module, *args, "--ros-args", "--params-file", str(params_file)]
+def _node(module: str, params_file: Path, overrides: dict, *args: str, remap: list[str] = ()) -> list[str]:
+    cmd = [sys.executable, "-m", module, *args, "--ros-args", *remap, "--params-file", str(params_file)]
     for key, value in overrides.items():
         cmd += ["-p", f"{key}:={value}"]
     return cmd
@@ -103,55 +105,92 @@ def stop_recorder(proc: subprocess.Popen, bag_dir: Path, stall_s: float = RECORD
     return proc.returncode
 
 
-def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = False,
-           timeout_s: float | None = None, env: dict | None = None, log_dir: str | Path | None = None,
-           record: bool = True) -> dict:
-    """Run the graph until the schedule finishes; returns timing and exit codes.
-    `record=False` runs it without the recorder (out_dir then only holds the logs)."""
+ACTUATOR_ORDER = ("pump", "battery", "wingtip", "roll_mass")
+
+
+def _vehicle(scenario_path: Path, namespace: str = "", parameters: dict | None = None) -> dict:
+    """What the graph runs for one vehicle: its controller, its actuator nodes, its namespace."""
     from .scenario import load_scenario
-    params_file = Path(params_file).resolve()
-    scenario_path = scenario_from_params(params_file)
     scenario = load_scenario(scenario_path)
-    controller = "mission_node" if "mission" in load_yaml(scenario_path) else "schedule_node"
-    actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if a in scenario.vehicle.actuators]
+    return {"namespace": namespace, "scenario": scenario_path, "parameters": dict(parameters or {}),
+            "controller": "mission_node" if "mission" in load_yaml(scenario_path) else "schedule_node",
+            "actuators": [a for a in ACTUATOR_ORDER if a in scenario.vehicle.actuators]}
+
+
+def load_fleet(fleet_file: str | Path) -> tuple[Path, list[dict]]:
+    """A fleet file: `params` (the graph's params file) and `gliders: {name: {scenario, parameters}}`,
+    one namespace (/name) per glider. Paths are found from the fleet file's folder first."""
+    from .resources import find_scenario
+    fleet_file = Path(fleet_file).resolve()
+    data = load_yaml(fleet_file)
+    gliders = data.get("gliders")
+    if not isinstance(gliders, dict) or not gliders:
+        raise ConfigError(fleet_file, "gliders", "must map each glider's name to its scenario")
+    params = find_scenario(str(data.get("params", "ros/mission.params.yaml")), [fleet_file], field="params")
+    vehicles = []
+    for name, entry in gliders.items():
+        if not (isinstance(name, str) and name.isidentifier()):
+            raise ConfigError(fleet_file, f"gliders.{name}", "a glider's name must be a ROS name (letters, "
+                              "digits, underscores)")
+        if not isinstance(entry, dict) or not isinstance(entry.get("scenario"), str):
+            raise ConfigError(fleet_file, f"gliders.{name}.scenario", "is missing")
+        extra = entry.get("parameters", {})
+        if not isinstance(extra, dict):
+            raise ConfigError(fleet_file, f"gliders.{name}.parameters", "must map node parameters to values")
+        path = find_scenario(entry["scenario"], [fleet_file], field=f"gliders.{name}.scenario")
+        vehicles.append(_vehicle(path, f"/{name}", extra))
+    return params, vehicles
+
+
+def launch(params_file: str | Path | None, out_dir: str | Path, single_process: bool = False,
+           timeout_s: float | None = None, env: dict | None = None, log_dir: str | Path | None = None,
+           record: bool = True, fleet: str | Path | None = None) -> dict:
+    """Run the graph until every schedule or mission finishes; returns timing and exit codes.
+    `fleet`: a fleet file instead of `params_file` (one namespace per glider, one /clock, one
+    recorder). `record=False` runs it without the recorder (out_dir then only holds the logs)."""
+    if fleet is not None:
+        params_file, vehicles = load_fleet(fleet)
+    else:
+        params_file = Path(params_file).resolve()
+        vehicles = [_vehicle(scenario_from_params(params_file))]
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ConfigError(out_dir, "--out", "bag directory exists and is not empty")
     env = ros_env(env)
     log_dir = Path(log_dir) if log_dir else out_dir.parent / (out_dir.name + "_logs")
     log_dir.mkdir(parents=True, exist_ok=True)
-    params = load_yaml(params_file)                  # a resolved copy: the scenario as an absolute path
-    params["/**"]["ros__parameters"]["scenario"] = str(scenario_path)
-    dynamics = params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})
-    dynamics["actuator_wait_s"] = 0.0                 # the actuator nodes are started here: wait for them
-    if not record:
-        dynamics["wait_for_recorder"] = False
-    params_file = log_dir / "params.yaml"
-    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
+    params_file = _resolved_params(params_file, vehicles, record, fleet is not None, log_dir / "params.yaml")
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name, cmd):
-        log = open(log_dir / f"{name}.log", "w")
+        log = open(log_dir / f"{name.replace('/', '_')}.log", "w")
         procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
 
     t0 = time.perf_counter()
     try:
         if single_process:
+            plan = [f"{v['namespace'] or '/'}:{v['controller']}:{','.join(v['actuators'])}"
+                    for v in vehicles]
             start("graph", _node("glider_sim.nodes.single_process", params_file,
                                  {"output": str(out_dir)}, *(["--record"] if record else []),
-                                 *(["--mission"] if controller == "mission_node" else []),
-                                 *[f"--{a}" for a in actuators]))
-            main = procs["graph"]
+                                 *[arg for p in plan for arg in ("--vehicle", p)]))
+            controllers = [procs["graph"]]
         else:
             if record:
                 start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
                                              {"output": str(out_dir)}))
-            for a in actuators:
-                start(f"{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a))
-            start(controller, _node(f"glider_sim.nodes.{controller}", params_file, {}))
+            controllers = []
+            for v in vehicles:
+                remap = ["-r", f"__ns:={v['namespace']}"] if v["namespace"] else []
+                prefix = v["namespace"].strip("/") + "/" if v["namespace"] else ""
+                for a in v["actuators"]:
+                    start(f"{prefix}{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a,
+                                                     remap=remap))
+                start(prefix + v["controller"], _node(f"glider_sim.nodes.{v['controller']}", params_file, {},
+                                                      remap=remap))
+                controllers.append(procs[prefix + v["controller"]])
             start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, {}))
-            main = procs[controller]
-        while main.poll() is None:
+        while any(c.poll() is None for c in controllers):
             if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
                 break
             dead = [n for n, p in procs.items() if p.poll() not in (None, 0)]
@@ -167,7 +206,30 @@ def launch(params_file: str | Path, out_dir: str | Path, single_process: bool = 
         if recorder in procs:
             codes[recorder] = stop_recorder(procs[recorder], out_dir)
     return {"wall_s": wall, "exit_codes": codes, "bag": str(out_dir), "logs": str(log_dir),
-            "scenario": str(scenario_path)}
+            "scenario": str(vehicles[0]["scenario"]),
+            "vehicles": {v["namespace"] or NAMESPACE: str(v["scenario"]) for v in vehicles}}
+
+
+def _resolved_params(params_file: Path, vehicles: list[dict], record: bool, fleet: bool, out: Path) -> Path:
+    """A copy of the params file with absolute scenario paths (and, for a fleet, the vehicles and each
+    namespace's own entries), plus what the launcher knows: it starts the actuator nodes itself."""
+    params = load_yaml(params_file)
+    common = params.setdefault("/**", {}).setdefault("ros__parameters", {})
+    if fleet:
+        common["fleet"] = [v["namespace"].strip("/") for v in vehicles]
+        common["fleet_scenarios"] = [str(v["scenario"]) for v in vehicles]
+        common.pop("scenario", None)
+        for v in vehicles:
+            params[f"{v['namespace']}/**"] = {"ros__parameters": {"scenario": str(v["scenario"]),
+                                                                  **v["parameters"]}}
+    else:
+        common["scenario"] = str(vehicles[0]["scenario"])
+    dynamics = params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})
+    dynamics["actuator_wait_s"] = 0.0                 # the actuator nodes are started here: wait for them
+    if not record:
+        dynamics["wait_for_recorder"] = False
+    out.write_text(yaml.safe_dump(params, sort_keys=False))
+    return out
 
 
 def replay(bag: str | Path, rate: float = 1.0, env: dict | None = None) -> int:

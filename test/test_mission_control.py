@@ -268,6 +268,22 @@ def test_changes_apply_between_cycles_and_pause_holds_at_the_surface(tmp_path):
     assert paused.controller.abort() == (False, "nothing to abort (EMERGENCY_ASCENT)")
 
 
+def test_a_watch_circle_moved_before_the_dive_is_where_the_vehicle_goes():
+    """The circle's centre changed 2.2 km north (as `ros2 param set` or a fleet's per-glider
+    parameter does): the dead reckoning is re-expressed about the new centre, so the vehicle heads
+    there and surfaces inside the new circle, not the old one."""
+    runner = MissionRunner(load_mission(MOORING))
+    ctl = runner.controller
+    ctl.request_change("circle_lat_deg", 34.02)
+    ctl.request_change("cycles", 1)
+    ctl.request_change("sleep_s", 600.0)
+    runner.run()
+    last = ctl.surfacings[-1]
+    assert last["distance_m"] < ctl.cfg.circle_radius_m           # about the new centre
+    north_of_old = last["north_m"] + 0.02 * math.pi / 180 * 6_371_000.0
+    assert north_of_old > 1000.0                                   # and well away from the old one
+
+
 def test_controller_rejects_nothing_it_cannot_see():
     """Missing readings are NaN, not exceptions: the controller keeps running and times them out."""
     mission = load_mission(MOORING)

@@ -19,13 +19,23 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, ActuatorReporter, run_nodes, scenario_parameter
+from glider_sim.nodes.common import (
+    RECORD_DEPTH,
+    SIM_TIME,
+    ActuatorReporter,
+    run_nodes,
+    scenario_parameter,
+    vehicle_topic,
+)
 from glider_sim.nodes.readiness import publishers_matched
 
 
 class ActuatorNode(Node):
-    def __init__(self, actuator: str):
-        super().__init__(f"{actuator}_node", parameter_overrides=SIM_TIME)
+    def topic(self, name: str) -> str:
+        return vehicle_topic(self, name)
+
+    def __init__(self, actuator: str, namespace: str = ""):
+        super().__init__(f"{actuator}_node", namespace=namespace, parameter_overrides=SIM_TIME)
         from glider_sim.actuators import build_actuators
         scenario = scenario_parameter(self)
         vehicle = scenario.vehicle
@@ -36,16 +46,17 @@ class ActuatorNode(Node):
         self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
         self.name = actuator
         cmd_topic, _, unit = names.ACTUATOR_TOPICS[actuator]
+        cmd_topic = self.topic(cmd_topic)
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
-        self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, pub_qos)
-        self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, pub_qos)
+        self.joint_pub = self.create_publisher(JointState, self.topic(names.ACTUATORS), pub_qos)
+        self.power_pub = self.create_publisher(DiagnosticArray, self.topic(names.POWER), pub_qos)
         self.reporter = ActuatorReporter(actuator, self.act, self.joint_pub, self.power_pub)
         self.create_subscription(Float64, cmd_topic, self._on_command, qos)
         self.create_subscription(Clock, names.CLOCK, self._on_clock, qos)
         if actuator == "pump":                      # only the pump's rates depend on depth and pressure
-            self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
-            self.create_subscription(FluidPressure, names.PRESSURE, self._on_pressure, qos)
+            self.create_subscription(Float64, self.topic(names.DEPTH), self._on_depth, qos)
+            self.create_subscription(FluidPressure, self.topic(names.PRESSURE), self._on_pressure, qos)
         self.depth = 0.0
         self.pressure = 0.0
         self.t = None
@@ -72,7 +83,7 @@ class ActuatorNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         if not self.matched:               # answer no tick before every reader (recorder too) is matched
-            publishers = {names.ACTUATORS: self.joint_pub, names.POWER: self.power_pub}
+            publishers = {pub.topic_name: pub for pub in (self.joint_pub, self.power_pub)}
             self.matched = publishers_matched(self, publishers, {})
             if not self.matched:
                 return                     # dynamics_node repeats the first /clock until all answer

@@ -20,6 +20,19 @@ SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
 POWER_PERIOD_S = 10.0    # an actuator's power is published on change, else this often (sim time)
 
 
+def vehicle_topic(node, name: str) -> str:
+    """A vehicle topic or service (names.py's /glider/...) in the node's vehicle namespace: /glider
+    for a node in the root namespace, /glider1/... for one started with `-r __ns:=/glider1`."""
+    from glider_msgs_py import names
+    return names.in_namespace(name, node.get_namespace())
+
+
+def node_id(node) -> str:
+    """The node's fully qualified name without its leading slash ('mission_node' in the root
+    namespace, 'glider1/mission_node' in a fleet): how it signs its tick acknowledgements."""
+    return node.get_fully_qualified_name().lstrip("/")
+
+
 class NodeConfigError(RuntimeError):
     """A node's parameters are missing or have the wrong type; the message names them."""
 

@@ -23,7 +23,15 @@ from std_msgs.msg import Bool, Float64, Header, String
 from std_srvs.srv import Trigger
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, declare, run_nodes, scenario_path_parameter
+from glider_sim.nodes.common import (
+    RECORD_DEPTH,
+    SIM_TIME,
+    declare,
+    node_id,
+    run_nodes,
+    scenario_path_parameter,
+    vehicle_topic,
+)
 from glider_sim.nodes.readiness import publishers_matched
 
 DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diagnostics
@@ -33,8 +41,11 @@ CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg
 
 
 class MissionNode(Node):
-    def __init__(self):
-        super().__init__("mission_node", parameter_overrides=SIM_TIME)
+    def topic(self, name: str) -> str:
+        return vehicle_topic(self, name)
+
+    def __init__(self, namespace: str = ""):
+        super().__init__("mission_node", namespace=namespace, parameter_overrides=SIM_TIME)
         from glider_control.config import load_mission
         from glider_control.mission import MissionController
         self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
@@ -49,25 +60,25 @@ class MissionNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
-        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
+        self.cmd = {a: self.create_publisher(Float64, self.topic(names.ACTUATOR_TOPICS[a][0]), pub_qos)
                     for a in self.ctl.fitted}
-        self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE,      # latched
+        self.drop_pub = self.create_publisher(Float64, self.topic(names.DROP_WEIGHT), pub_qos)
+        self.state_pub = self.create_publisher(String, self.topic(names.MISSION_STATE),      # latched
                                                names.latched_qos(names.STATE_HISTORY))
-        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS,
+        self.diag_pub = self.create_publisher(DiagnosticArray, self.topic(names.MISSION_DIAGNOSTICS),
                                               names.latched_qos(names.STATE_HISTORY))
-        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
-        self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
-        self.create_subscription(Imu, names.IMU, self._on_imu, qos)
-        self.create_subscription(Range, names.ALTIMETER, self._on_altimeter, qos)
-        self.create_subscription(NavSatFix, names.GPS_FIX, self._on_fix, qos)
-        self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
-        self.create_subscription(DiagnosticArray, names.POWER, self._on_power, qos)
-        self.create_subscription(Bool, names.LEAK, self._on_leak, qos)
-        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
+        self.ack_pub = self.create_publisher(Header, self.topic(names.TICK_ACK), pub_qos)
+        self.create_subscription(Float64, self.topic(names.DEPTH), self._on_depth, qos)
+        self.create_subscription(Imu, self.topic(names.IMU), self._on_imu, qos)
+        self.create_subscription(Range, self.topic(names.ALTIMETER), self._on_altimeter, qos)
+        self.create_subscription(NavSatFix, self.topic(names.GPS_FIX), self._on_fix, qos)
+        self.create_subscription(JointState, self.topic(names.ACTUATORS), self._on_joints, qos)
+        self.create_subscription(DiagnosticArray, self.topic(names.POWER), self._on_power, qos)
+        self.create_subscription(Bool, self.topic(names.LEAK), self._on_leak, qos)
+        self.create_subscription(DiagnosticArray, self.topic(names.STATUS), self._on_status, qos)
         for srv, handler in ((names.SRV_START, self.ctl.start), (names.SRV_ABORT, self.ctl.abort),
                              (names.SRV_PAUSE_AT_SURFACE, self.ctl.pause_at_surface)):
-            self.create_service(Trigger, srv, lambda req, resp, h=handler: self._trigger(h, resp))
+            self.create_service(Trigger, self.topic(srv), lambda req, resp, h=handler: self._trigger(h, resp))
         self.depth_count = 0
         self.depth = math.nan
         self.attitude = (math.nan, math.nan, math.nan)
@@ -89,10 +100,9 @@ class MissionNode(Node):
         """No tick is answered before the commands reach the actuator nodes (and the recorder).
         Checked once the first tick is in: by then dynamics_node has seen the recorder (if any)."""
         if not self.ready and self.pending:
-            publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.cmd}
-            publishers.update({names.MISSION_STATE: self.state_pub, names.MISSION_DIAGNOSTICS: self.diag_pub,
-                               names.TICK_ACK: self.ack_pub, names.DROP_WEIGHT: self.drop_pub})
-            required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.cmd}
+            own = [*self.cmd.values(), self.state_pub, self.diag_pub, self.ack_pub, self.drop_pub]
+            publishers = {pub.topic_name: pub for pub in own}
+            required = {self.topic(names.ACTUATOR_TOPICS[a][0]): f"{a}_node" for a in self.cmd}
             self.ready = publishers_matched(self, publishers, required)
             self._try_tick()
 
@@ -177,7 +187,7 @@ class MissionNode(Node):
             self._publish_state(t)
         elif t >= self.next_diagnostics:
             self._publish_diagnostics(t)
-        self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=self.get_name()))
+        self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
         if self.ctl.done and not self.done:
             self.get_logger().info(f"mission over: {self.ctl.state} {self.ctl.reason}")
             self.done = True

@@ -15,7 +15,14 @@ from rclpy.node import Node
 from std_msgs.msg import Float64, Header, String
 
 from glider_msgs_py import convert, names
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, run_nodes, scenario_parameter
+from glider_sim.nodes.common import (
+    RECORD_DEPTH,
+    SIM_TIME,
+    node_id,
+    run_nodes,
+    scenario_parameter,
+    vehicle_topic,
+)
 from glider_sim.nodes.readiness import publishers_matched
 from glider_sim.scenario import Schedule
 
@@ -28,18 +35,21 @@ def status_values(msg: DiagnosticArray) -> dict[str, str]:
 
 
 class ScheduleNode(Node):
-    def __init__(self):
-        super().__init__("schedule_node", parameter_overrides=SIM_TIME)
+    def topic(self, name: str) -> str:
+        return vehicle_topic(self, name)
+
+    def __init__(self, namespace: str = ""):
+        super().__init__("schedule_node", namespace=namespace, parameter_overrides=SIM_TIME)
         self.scenario = scenario_parameter(self)
         self.schedule = Schedule(self.scenario)
         qos = names.reliable_qos()
         pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
-        self.cmd = {name: self.create_publisher(Float64, topic, pub_qos)
+        self.cmd = {name: self.create_publisher(Float64, self.topic(topic), pub_qos)
                     for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE,      # latched
+        self.state_pub = self.create_publisher(String, self.topic(names.MISSION_STATE),      # latched
                                                names.latched_qos(names.STATE_HISTORY))
-        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
-        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
+        self.ack_pub = self.create_publisher(Header, self.topic(names.TICK_ACK), pub_qos)
+        self.create_subscription(DiagnosticArray, self.topic(names.STATUS), self._on_status, qos)
         self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.actuators]
         self.pending: DiagnosticArray | None = None
         self.ready = False
@@ -51,9 +61,9 @@ class ScheduleNode(Node):
         topic of this node the recorder (if any). Checked once the first tick is in: by then
         dynamics_node has seen the recorder."""
         if not self.ready and self.pending is not None:
-            publishers = {names.ACTUATOR_TOPICS[a][0]: self.cmd[a] for a in self.actuators}
-            publishers.update({names.MISSION_STATE: self.state_pub, names.TICK_ACK: self.ack_pub})
-            required = {names.ACTUATOR_TOPICS[a][0]: f"{a}_node" for a in self.actuators}
+            own = [*(self.cmd[a] for a in self.actuators), self.state_pub, self.ack_pub]
+            publishers = {pub.topic_name: pub for pub in own}
+            required = {self.topic(names.ACTUATOR_TOPICS[a][0]): f"{a}_node" for a in self.actuators}
             self.ready = publishers_matched(self, publishers, required)
         if self.ready and self.pending is not None:
             msg, self.pending = self.pending, None
@@ -82,7 +92,7 @@ class ScheduleNode(Node):
         if self.schedule.finished:
             self.state_pub.publish(convert.mission_state("finished"))
             self.done = True
-        self.ack_pub.publish(Header(stamp=msg.header.stamp, frame_id=self.get_name()))
+        self.ack_pub.publish(Header(stamp=msg.header.stamp, frame_id=node_id(self)))
 
 
 def main(argv=None) -> int:

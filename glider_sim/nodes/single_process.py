@@ -1,4 +1,11 @@
-"""All graph nodes composed in one process and one executor (same topics, same lockstep)."""
+"""All graph nodes composed in one process and one executor (same topics, same lockstep).
+
+    python -m glider_sim.nodes.single_process [--record] --vehicle NS:CONTROLLER:ACTUATOR,... ...
+        --ros-args --params-file FILE
+
+One `--vehicle` per vehicle: its namespace ('/' for the single vehicle under /glider), its
+controller (mission_node or schedule_node) and its actuator nodes.
+"""
 from __future__ import annotations
 
 import sys
@@ -6,17 +13,29 @@ import sys
 from glider_sim.nodes.common import run_nodes
 
 
+def vehicles(argv: list[str]) -> list[tuple[str, str, list[str]]]:
+    """(namespace, controller, actuators) of each `--vehicle NS:CONTROLLER:ACT1,ACT2` argument."""
+    out = []
+    for i, arg in enumerate(argv[:-1]):
+        if arg == "--vehicle":
+            namespace, controller, actuators = argv[i + 1].split(":")
+            namespace = "" if namespace == "/" else namespace
+            out.append((namespace, controller, [a for a in actuators.split(",") if a]))
+    return out
+
+
 def main(argv=None) -> int:
     from glider_sim.nodes.actuator_node import ActuatorNode
     from glider_sim.nodes.dynamics_node import DynamicsNode
+    from glider_sim.nodes.mission_node import MissionNode
     from glider_sim.nodes.recorder_node import RecorderNode
+    from glider_sim.nodes.schedule_node import ScheduleNode
     argv = sys.argv if argv is None else argv
-    if "--mission" in argv:
-        from glider_sim.nodes.mission_node import MissionNode as Controller
-    else:
-        from glider_sim.nodes.schedule_node import ScheduleNode as Controller
-    actuators = [a for a in ("pump", "battery", "wingtip", "roll_mass") if f"--{a}" in argv]
-    factories = [DynamicsNode, Controller] + [lambda a=a: ActuatorNode(a) for a in actuators]
+    controllers = {"mission_node": MissionNode, "schedule_node": ScheduleNode}
+    factories = [DynamicsNode]
+    for namespace, controller, actuators in vehicles(argv):
+        factories.append(lambda c=controllers[controller], ns=namespace: c(namespace=ns))
+        factories += [lambda a=a, ns=namespace: ActuatorNode(a, namespace=ns) for a in actuators]
     if "--record" in argv:
         factories.insert(0, RecorderNode)
     return run_nodes(factories, argv)

@@ -1,0 +1,78 @@
+"""Several gliders in one graph: a namespace per vehicle (/glider1/..., /glider2/...), one /clock,
+one recorder, each glider with its own actuator nodes and mission node, from one fleet file."""
+import math
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+ONE_CYCLE = {"cycles": 1, "sleep_s": 600.0}          # a short mission for each glider
+CIRCLES = {"glider1": (34.0, 139.5), "glider2": (34.02, 139.5)}
+
+
+def fleet_file(tmp_path):
+    from glider_sim.resources import config_path
+    fleet = yaml.safe_load(config_path("fleets/two_moorings.yaml").read_text())
+    fleet["params"] = str(config_path("ros/mission.params.yaml"))
+    for name, glider in fleet["gliders"].items():
+        glider["scenario"] = str(config_path("missions/virtual_mooring.yaml"))
+        glider["parameters"] = {**glider.get("parameters", {}), **ONE_CYCLE}
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(fleet))
+    return path
+
+
+@pytest.fixture(scope="module")
+def fleet_bag(tmp_path_factory):
+    from glider_sim.launcher import launch
+    tmp = tmp_path_factory.mktemp("fleet")
+    out = tmp / "bag"
+    result = launch(None, out, fleet=fleet_file(tmp), timeout_s=1200, env={"ROS_DOMAIN_ID": "63"})
+    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert set(result["exit_codes"]) >= {"glider1/mission_node", "glider2/mission_node", "glider1/pump_node",
+                                         "glider2/roll_mass_node", "dynamics_node", "recorder_node"}
+    return out
+
+
+def test_each_glider_finishes_its_mission_and_every_topic_belongs_to_a_glider(fleet_bag):
+    from glider_msgs_py.bag import decode_bag, read_metadata
+    topics = {e["topic_metadata"]["name"] for e in read_metadata(fleet_bag)["topics_with_message_count"]}
+    shared = {"/clock"}
+    assert not {t for t in topics if t.startswith("/glider/")}          # no vehicle left unnamespaced
+    for topic in topics - shared:
+        assert topic.split("/")[1] in CIRCLES, topic
+    for name in CIRCLES:
+        assert {f"/{name}/odom", f"/{name}/actuators", f"/{name}/mission/state", f"/{name}/tick_ack"} <= topics
+    states = {name: [] for name in CIRCLES}
+    fixes = {name: [] for name in CIRCLES}
+    for topic, _type, _t, msg in decode_bag(fleet_bag):
+        name = topic.split("/")[1]
+        if topic.endswith("/mission/state"):
+            states[name].append(msg.data)
+        elif topic.endswith("/gps/fix"):
+            fixes[name].append((msg.latitude, msg.longitude))
+    for name, (lat, lon) in CIRCLES.items():
+        assert states[name] == ["PRE_DIVE", "DIVE", "BRAKE", "SLEEP", "ASCEND", "SURFACE", "COMPLETE"], states
+        last_lat, last_lon = fixes[name][-1]                             # the surfacing after the cycle
+        north = (last_lat - lat) * 111_195.0
+        east = (last_lon - lon) * 111_195.0 * math.cos(math.radians(lat))
+        assert math.hypot(north, east) < 1500.0, (name, north, east)      # inside its own watch circle
+    (a_lat, _), (b_lat, _) = fixes["glider1"][-1], fixes["glider2"][-1]
+    assert (b_lat - a_lat) * 111_195.0 > 700.0                         # glider2 went to its own circle
+
+
+def test_the_fleet_bag_is_complete_for_each_glider(fleet_bag):
+    from glider_sim.lockstep import lockstep_gaps
+    for name in CIRCLES:
+        assert lockstep_gaps(fleet_bag, actuators=3, namespace=f"/{name}") == {}, name
+
+
+def test_a_bad_fleet_file_names_the_field(tmp_path):
+    bad = tmp_path / "fleet.yaml"
+    bad.write_text("gliders:\n  glider1: {parameters: {cycles: 1}}\n")
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "launch", "--fleet", str(bad), "--out",
+                           str(tmp_path / "bag")], capture_output=True, text=True, timeout=120,
+                          start_new_session=True)
+    assert proc.returncode == 2 and "gliders.glider1.scenario" in proc.stderr and str(bad) in proc.stderr
