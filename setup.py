@@ -29,6 +29,8 @@ setup(
         ("share/" + PACKAGE_NAME + "/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
         ("share/" + PACKAGE_NAME + "/config/missions", sorted(glob("config/missions/*.yaml"))),
         ("share/" + PACKAGE_NAME + "/config/ros", sorted(glob("config/ros/*.yaml"))),
+        ("share/" + PACKAGE_NAME + "/config/ocean",
+         sorted(glob("config/ocean/*.yaml") + glob("config/ocean/*.nc") + glob("config/ocean/*.csv"))),
         ("share/" + PACKAGE_NAME + "/launch", sorted(glob("launch/*.launch.py"))),
         # the executables `ros2 run glider_sim <node>` resolves
         ("lib/" + PACKAGE_NAME, sorted(glob("ros2_executables/*"))),

@@ -142,11 +142,12 @@ class Environment:
         self.latitude_deg = latitude_deg
         self.origin_lat_deg, self.origin_lon_deg = origin_lat_deg, origin_lon_deg
         self._cos_lat0 = math.cos(math.radians(origin_lat_deg))
+        self.field = None       # a horizontally and time-varying source (glider_sim.ocean.OceanField)
 
     @classmethod
     def from_config(cls, section: Section) -> "Environment":
         section.unknown_keys({"density", "temperature", "salinity", "current", "seabed",
-                              "latitude_deg", "origin_lat_deg", "origin_lon_deg"})
+                              "latitude_deg", "origin_lat_deg", "origin_lon_deg", "ocean"})
         lat0 = section.number("origin_lat_deg", 0.0, min=-89.0, max=89.0)
         lon0 = section.number("origin_lon_deg", 0.0, min=-180.0, max=360.0)
         lat = section.number("latitude_deg", lat0, min=-90.0, max=90.0)
@@ -158,7 +159,21 @@ class Environment:
         kind, rho = _profile(section, "density", "constant", ("value_kgm3",), ("density_kgm3",), (1025.0,),
                              extra_kinds=("gsw",), min=1.0)
         rho = _gsw_density(temp, sal, lat, lon0) if kind == "gsw" else rho[0]
-        return cls(kind, rho, temp, sal, cn, ce, _seabed(section), lat, lat0, lon0)
+        env = cls(kind, rho, temp, sal, cn, ce, _seabed(section), lat, lat0, lon0)
+        if section.has("ocean"):            # NetCDF currents, T/S and bathymetry (glider_sim.ocean)
+            from .ocean.field import attach_ocean
+            attach_ocean(env, section.section("ocean"))
+        return env
+
+    def set_seabed_grid(self, north_m: list, east_m: list, depth_m: list) -> None:
+        """Replace the seabed by a grid (north axis, east axis, depth[north][east]) in the map frame."""
+        self._seabed = (list(north_m), list(east_m), [list(row) for row in depth_m])
+
+    def set_water_column(self, depth_m, density_kgm3, temperature_c) -> None:
+        """Replace the 1-D density and temperature profiles (and the hydrostatic pressure they give)."""
+        self.density_kind = "field"
+        self._rho, self._temp = Linear(depth_m, density_kgm3), Linear(depth_m, temperature_c)
+        self._hydro = Hydrostatic(self._rho)
 
     # --- water column -------------------------------------------------------------------------
     def density(self, depth_m: float) -> float:

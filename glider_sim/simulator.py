@@ -69,6 +69,10 @@ class Simulator:
         self._sensor_t = 0.0
         self._accel_t = 0.0
         self.surface_zone_m = vehicle.length_m + 2.0
+        self.field = getattr(self.env, "field", None)    # re-sampled along the track (glider_sim.ocean)
+        if self.field is not None:
+            self._prof_static = self.prof.copy()
+            self._next_refresh = 0.0
 
     # ---- set-up -------------------------------------------------------------------
     def reset(self, north_m=0.0, east_m=0.0, depth_m=0.0, heading_deg=0.0, pitch_deg=0.0, roll_deg=0.0,
@@ -86,7 +90,15 @@ class Simulator:
         for name, value in (actuators or {}).items():
             self.actuators[name].reset(value)
         self._update_inputs()
+        if self.field is not None:
+            self.refresh_environment()
         self._vel_earth = self._earth_velocity()
+
+    def refresh_environment(self) -> None:
+        """Re-fill the kernel's depth profiles from the field at the vehicle's position and time."""
+        self.field.fill_profile(self.prof, self._prof_static, self.dz, float(self.x[0]), float(self.x[1]),
+                                self.t)
+        self._next_refresh = self.t + self.field.refresh_s
 
     def command(self, name: str, value: float) -> float:
         """Set an actuator target; returns the accepted (clamped) value. NaN/inf raise ValueError."""
@@ -139,6 +151,8 @@ class Simulator:
             for act in self._order:
                 act.step(dt, depth, pressure)
             self._update_inputs()
+        if self.field is not None and self.t >= self._next_refresh - 1e-9:
+            self.refresh_environment()
         h = self.h_surface if depth < self.surface_zone_m else self.h_max
         self.mode = dyn.advance(self.x, self.mode, self.t, dt, h, self.u_in, self.params, self.prof,
                                 self.dz, self.sb_n, self.sb_e, self.sb_d, self.info)
