@@ -44,10 +44,12 @@ class MissionRunner:
     """Steps the engine with the controller in the loop; keeps rows for plots and the summary."""
 
     def __init__(self, mission: Mission, faults: list[Fault] | tuple = (), autostart: bool = True,
-                 output_period_s: float | None = None):
+                 output_period_s: float | None = None, vehicle=None):
+        """`vehicle`: the simulated vehicle when it differs from the one the controller knows
+        (mission.scenario.vehicle), e.g. an ensemble member's draw from a calibration posterior."""
         sc = mission.scenario
         self.mission = mission
-        self.sim = Simulator(sc.vehicle, sc.environment, seed=sc.seed)
+        self.sim = Simulator(vehicle or sc.vehicle, sc.environment, seed=sc.seed)
         init = dict(sc.initial)
         self.sim.reset(actuators=init.pop("actuators", {}), **init)
         self.controller = MissionController(mission.config, sc.vehicle, autostart=autostart)

@@ -1,4 +1,5 @@
-"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast."""
+"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast,
+forecast."""
 from __future__ import annotations
 
 import argparse
@@ -203,6 +204,8 @@ def main(argv=None) -> int:
     p.set_defaults(func=_demo)
     from .gap.cli import add_subcommands as gap_subcommands
     gap_subcommands(sub)                             # gap, hindcast
+    from .forecast.cli import add_subcommand as forecast_subcommand
+    forecast_subcommand(sub)                         # forecast
     args = parser.parse_args(argv)
     try:
         return args.func(args)
