@@ -36,3 +36,19 @@ def test_engine_and_control_have_no_ros_imports():
         # (the launch summary, the mission report, the gap workflow) use glider_msgs_py.bag only
         allowed = set()
         assert ros <= allowed, f"{path.relative_to(ROOT)} imports {sorted(ros)}"
+
+
+def test_ocean_and_forecast_import_no_ros():
+    """glider_sim/ocean and glider_sim/forecast (the Dask ensemble) stay ROS-free, statically and when loaded."""
+    import subprocess
+    import sys
+    files = list((ROOT / "glider_sim/ocean").rglob("*.py")) + list((ROOT / "glider_sim/forecast").rglob("*.py"))
+    assert len(files) >= 10
+    for path in files:
+        ros = imported_modules(path) & set(ROS_MODULES)
+        assert not ros, f"{path.relative_to(ROOT)} imports {sorted(ros)}"
+    code = ("import sys, glider_sim.ocean, glider_sim.forecast.ensemble, glider_sim.forecast.cli, "
+            "glider_sim.forecast.truth, glider_sim.forecast.output; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in %r))" % (ROS_MODULES,))
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

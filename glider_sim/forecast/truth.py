@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -99,3 +100,28 @@ def coverage(rows: list[dict], method: str) -> tuple[float, int]:
     if not usable:
         return math.nan, 0
     return sum(r["d2"] <= r["radius2"][method] for r in usable) / len(usable), len(usable)
+
+
+def shallow_variant(
+    mission_path: str | Path, out_path: str | Path, seabed_m: float = 500.0, cycles: int = 1
+) -> Path:
+    """The mission moved onto a flat seabed of `seabed_m` with a 10 min sleep and a brake that stays
+    heavy (-400 cc), so one cycle takes ~2.7 h instead of ~9.3 h: for quick truth checks and tests."""
+    import yaml
+
+    from ..vehicle import config_path
+
+    mission_path = Path(mission_path)
+    d = yaml.safe_load(mission_path.read_text())
+    local = mission_path.parent / d["vehicle"]
+    d["vehicle"] = str(
+        local.resolve() if local.exists() else config_path(f"vehicles/{Path(d['vehicle']).name}")
+    )
+    d["environment"]["seabed"] = {"kind": "constant", "depth_m": seabed_m}
+    m = d["mission"]
+    m["cycles"], m["seabed_depth_m"] = cycles, seabed_m
+    m["states"]["brake"]["pump_cc"] = -400.0
+    m["states"]["sleep"].update(duration_s=600.0, pump_cc=-400.0)
+    out_path = Path(out_path)
+    out_path.write_text(yaml.safe_dump(d))
+    return out_path

@@ -43,6 +43,7 @@ from .netcdf import (
 G = 9.81  # m/s^2, as glider_sim.environment
 DEFAULT_REFRESH_S = 300.0
 DEFAULT_EXTENT_KM = 60.0
+MAX_RANGE_M = 2.0e7  # farther than half the Earth's circumference from the origin: diverged
 DEG_M = math.pi / 180.0 * 6371000.0  # m per degree of latitude on the environment's sphere
 EASTWARD = (
     "eastward_sea_water_velocity",
@@ -357,6 +358,10 @@ class OceanField:
     ) -> None:
         """Re-fill the kernel's depth-profile rows in place at (north, east) and sim time t_s."""
         self.refreshes += 1
+        if not (abs(north_m) < MAX_RANGE_M and abs(east_m) < MAX_RANGE_M):
+            raise FloatingPointError(
+                f"simulation diverged at t = {t_s:.1f} s: position {north_m:.3g}, {east_m:.3g} m"
+            )
         lat, lon = self.env.to_latlon(north_m, east_m)
         when = self.time_at(t_s)
         z = np.arange(prof.shape[1]) * dz

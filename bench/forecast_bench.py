@@ -1,0 +1,145 @@
+"""Forecast figures for `make bench` (also runnable alone: `python bench/forecast_bench.py`).
+
+- forecast_members_per_s for 1 and 2 LocalCluster workers: members of the default mission (3 cycles,
+  24 h) in the shipped sample field, after a warm-up task per worker (numba cache, imports, files);
+- forecast_100x24h_s: 100 such members on 2 workers, submit to last result (its rate is the 2-worker
+  figure);
+- the environment-sampling cost: one OceanField re-sample (RegularGridInterpolator + depth tables) in
+  microseconds, against the engine's real-time factor with and without the field, for the 24 h
+  scenario (engine only) and the default mission (controller in the loop), same run;
+- the error of holding the sampled profile for refresh_s: first-surfacing position against a 60 s refresh.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from glider_sim.config import Section, load_yaml  # noqa: E402
+from glider_sim.forecast.member import ForecastSetup, load_base, run_member, setup_paths  # noqa: E402
+from glider_sim.ocean.field import attach_ocean  # noqa: E402
+
+OCEAN = ROOT / "config/ocean/izu_sample.yaml"
+MISSION = ROOT / "config/missions/virtual_mooring.yaml"
+SETUP = ForecastSetup(str(MISSION), 34.0, 139.5, 24.0, ocean_path=str(OCEAN), cycles=3, seed=0)
+
+
+def members_per_s(workers: int, members: int) -> tuple[float, float, int]:
+    """(members/s, wall s, failed) on a LocalCluster of `workers` after one warm-up task per worker."""
+    from glider_sim.forecast.ensemble import dask_client, run_ensemble
+
+    warm = dataclasses.replace(SETUP, hours=0.2)
+    with dask_client(workers=workers) as client:
+        run_ensemble(warm, workers, client, progress=False, first_member=10_000)
+        start = time.perf_counter()
+        results = run_ensemble(SETUP, members, client, progress=False)
+        wall = time.perf_counter() - start
+    return members / wall, wall, sum(r["status"] != "ok" for r in results)
+
+
+def sampling_cost(n: int = 2000) -> float:
+    """Microseconds per OceanField.fill_profile at random points and times of the sample."""
+    from glider_sim.simulator import kernel_profile
+
+    base = load_base(setup_paths(SETUP))
+    field = base.env.field
+    prof, dz = kernel_profile(base.env, 3800.0)
+    static = prof.copy()
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-10e3, -10e3, 0.0], [10e3, 10e3, 48 * 3600.0], size=(n, 3))
+    start = time.perf_counter()
+    for north, east, t in pts:
+        field.fill_profile(prof, static, dz, north, east, t)
+    return (time.perf_counter() - start) / n * 1e6
+
+
+def engine_rtf(with_field: bool, mission: bool, repeats: int = 2) -> float:
+    """Real-time factor of the 24 h scenario (engine only) or the default mission (controller in the
+    loop), in the mission's uniform current or in the sample field; best of `repeats`."""
+    import copy
+
+    from glider_control.config import load_mission
+    from glider_control.runner import MissionRunner
+    from glider_sim.scenario import ScenarioRunner, load_scenario
+    from glider_sim.vehicle import config_path
+
+    if mission:
+        m = load_mission(MISSION)
+        sc = m.scenario
+    else:
+        sc = load_scenario(config_path("scenarios/virtual_mooring_24h.yaml"))
+    if with_field:
+        env = copy.copy(sc.environment)
+        attach_ocean(env, Section(load_yaml(OCEAN)["ocean"], OCEAN, "ocean"))
+        sc = dataclasses.replace(sc, environment=env)
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        if mission:
+            runner = MissionRunner(dataclasses.replace(m, scenario=sc)).run()
+        else:
+            runner = ScenarioRunner(sc).run()
+        best = min(best, time.perf_counter() - start)
+    return runner.sim.t / best
+
+
+def refresh_error_m(refresh_s: float, reference: dict) -> float:
+    """First-surfacing displacement of member 0 with the profile held for refresh_s, against 60 s."""
+    out = run_member(_with_refresh(refresh_s), 0)
+    a, b = out["surfacings"][0], reference["surfacings"][0]
+    return math.hypot(a["north_m"] - b["north_m"], a["east_m"] - b["east_m"])
+
+
+def _with_refresh(refresh_s: float) -> ForecastSetup:
+    path = ROOT / f"bench/.ocean_refresh_{int(refresh_s)}.yaml"
+    data = load_yaml(OCEAN)
+    data["ocean"]["refresh_s"] = refresh_s
+    for key in ("currents", "bathymetry"):
+        data["ocean"][key]["file"] = str(OCEAN.parent / data["ocean"][key]["file"])
+    import yaml
+
+    path.write_text(yaml.safe_dump(data))
+    return setup_paths(dataclasses.replace(SETUP, ocean_path=str(path), hours=10.0))
+
+
+def measure_forecast() -> dict:
+    out = {}
+    us = sampling_cost()
+    out["ocean_sample_us"] = round(us, 1)
+    out["ocean_refresh_s"] = load_yaml(OCEAN)["ocean"]["refresh_s"]
+    out["ocean_sampling_rtf"] = round(out["ocean_refresh_s"] / (us * 1e-6))  # sim s per wall s of sampling
+    for key, mission in (("scenario_24h", False), ("mission", True)):
+        engine_rtf(False, mission, repeats=1)  # warm-up (numba cache)
+        uniform, field = engine_rtf(False, mission), engine_rtf(True, mission)
+        out[f"engine_rtf_{key}_uniform_current"] = round(uniform)
+        out[f"engine_rtf_{key}_in_field"] = round(field)
+        out[f"ocean_field_overhead_fraction_{key}"] = round(1.0 - field / uniform, 3)
+    reference = run_member(_with_refresh(60.0), 0)
+    for refresh in (300.0, 900.0):
+        out[f"ocean_refresh_{int(refresh)}s_first_surfacing_error_m"] = round(
+            refresh_error_m(refresh, reference), 1
+        )
+    for p in ROOT.glob("bench/.ocean_refresh_*.yaml"):
+        p.unlink()
+    rate1, wall1, failed1 = members_per_s(1, 8)
+    out["forecast_members_per_s_1_worker"] = round(rate1, 4)
+    rate2, wall2, failed2 = members_per_s(2, 100)
+    out["forecast_members_per_s_2_workers"] = round(rate2, 4)
+    out["forecast_scaling_2_vs_1_worker"] = round(rate2 / rate1, 2)
+    out["forecast_100x24h_s"] = round(wall2, 1)
+    out["forecast_failed_members"] = {"1_worker_of_8": failed1, "2_workers_of_100": failed2}
+    out["forecast_bench_setup"] = "default mission, 3 cycles, 24 h per member, config/ocean/izu_sample.yaml"
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(measure_forecast(), indent=2))
