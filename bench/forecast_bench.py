@@ -111,18 +111,34 @@ def _with_refresh(refresh_s: float) -> ForecastSetup:
     return setup_paths(dataclasses.replace(SETUP, ocean_path=str(path), hours=10.0))
 
 
-def measure_forecast() -> dict:
+def measure_forecast(
+    members_1: int = 8, members_2: int = 100, parts: tuple = ("sampling", "engine", "refresh", "ensemble")
+) -> dict:
     out = {}
+    if "sampling" not in parts:
+        return _rest(out, members_1, members_2, parts)
     us = sampling_cost()
     out["ocean_sample_us"] = round(us, 1)
     out["ocean_refresh_s"] = load_yaml(OCEAN)["ocean"]["refresh_s"]
     out["ocean_sampling_rtf"] = round(out["ocean_refresh_s"] / (us * 1e-6))  # sim s per wall s of sampling
+    return _rest(out, members_1, members_2, parts)
+
+
+def _rest(out: dict, members_1: int, members_2: int, parts: tuple) -> dict:
+    if "engine" not in parts:
+        return _refresh(out, members_1, members_2, parts)
     for key, mission in (("scenario_24h", False), ("mission", True)):
         engine_rtf(False, mission, repeats=1)  # warm-up (numba cache)
         uniform, field = engine_rtf(False, mission), engine_rtf(True, mission)
         out[f"engine_rtf_{key}_uniform_current"] = round(uniform)
         out[f"engine_rtf_{key}_in_field"] = round(field)
         out[f"ocean_field_overhead_fraction_{key}"] = round(1.0 - field / uniform, 3)
+    return _refresh(out, members_1, members_2, parts)
+
+
+def _refresh(out: dict, members_1: int, members_2: int, parts: tuple) -> dict:
+    if "refresh" not in parts:
+        return _ensemble(out, members_1, members_2, parts)
     reference = run_member(_with_refresh(60.0), 0)
     for refresh in (300.0, 900.0):
         out[f"ocean_refresh_{int(refresh)}s_first_surfacing_error_m"] = round(
@@ -130,16 +146,32 @@ def measure_forecast() -> dict:
         )
     for p in ROOT.glob("bench/.ocean_refresh_*.yaml"):
         p.unlink()
-    rate1, wall1, failed1 = members_per_s(1, 8)
+    return _ensemble(out, members_1, members_2, parts)
+
+
+def _ensemble(out: dict, members_1: int, members_2: int, parts: tuple) -> dict:
+    if "ensemble" not in parts:
+        return out
+    rate1, wall1, failed1 = members_per_s(1, members_1)
     out["forecast_members_per_s_1_worker"] = round(rate1, 4)
-    rate2, wall2, failed2 = members_per_s(2, 100)
+    rate2, wall2, failed2 = members_per_s(2, members_2)
     out["forecast_members_per_s_2_workers"] = round(rate2, 4)
     out["forecast_scaling_2_vs_1_worker"] = round(rate2 / rate1, 2)
-    out["forecast_100x24h_s"] = round(wall2, 1)
-    out["forecast_failed_members"] = {"1_worker_of_8": failed1, "2_workers_of_100": failed2}
+    out[f"forecast_{members_2}x24h_s"] = round(wall2, 1)
+    out["forecast_failed_members"] = {
+        f"1_worker_of_{members_1}": failed1,
+        f"2_workers_of_{members_2}": failed2,
+    }
     out["forecast_bench_setup"] = "default mission, 3 cycles, 24 h per member, config/ocean/izu_sample.yaml"
     return out
 
 
 if __name__ == "__main__":
-    print(json.dumps(measure_forecast(), indent=2))
+    import argparse
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--members-1", type=int, default=8, help="members timed on 1 worker")
+    ap.add_argument("--members-2", type=int, default=100, help="members timed on 2 workers (100 x 24 h)")
+    ap.add_argument("--parts", default="sampling,engine,refresh,ensemble")
+    a = ap.parse_args()
+    print(json.dumps(measure_forecast(a.members_1, a.members_2, tuple(a.parts.split(","))), indent=2))

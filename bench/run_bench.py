@@ -71,6 +71,8 @@ def main() -> None:
     }
     from gap_bench import measure_gap              # the model-gap workflow on 4 h and 24 h datasets
     out.update(measure_gap())
+    from forecast_bench import measure_forecast    # mission ensembles on Dask, ocean-field sampling cost
+    out.update(measure_forecast())
     print(json.dumps(out, indent=2))
 
 
