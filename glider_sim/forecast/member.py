@@ -206,11 +206,8 @@ def run_member(setup: ForecastSetup, member: int, truth: bool = False) -> dict:
     except OceanFieldError as exc:
         out.update(status="failed", end="error", reason=f"ocean field: {exc}")
     except (FloatingPointError, ZeroDivisionError) as exc:  # the kernel blew up (e.g. capsized at lift-off)
-        out.update(
-            status="failed",
-            end="error",
-            reason=f"diverged: {type(exc).__name__}: {exc} at t = {runner.sim.t if runner else 0.0:.0f} s",
-        )
+        where = "" if " at t = " in str(exc) else f" at t = {runner.sim.t if runner else 0.0:.0f} s"
+        out.update(status="failed", end="error", reason=f"diverged: {type(exc).__name__}: {exc}{where}")
     except ConfigError as exc:  # checked on the client first: a worker-only problem
         out.update(status="failed", end="error", reason=f"configuration on the worker: {exc}")
     except Exception as exc:  # report any other failure with its cause
