@@ -112,7 +112,9 @@ def _with_refresh(refresh_s: float) -> ForecastSetup:
 
 
 def measure_forecast(
-    members_1: int = 8, members_2: int = 100, parts: tuple = ("sampling", "engine", "refresh", "ensemble")
+    members_1: int = 8,
+    members_2: int = 100,
+    parts: tuple = ("sampling", "engine", "hold", "refresh", "ensemble"),
 ) -> dict:
     out = {}
     if "sampling" not in parts:
@@ -136,7 +138,46 @@ def _rest(out: dict, members_1: int, members_2: int, parts: tuple) -> dict:
     return _refresh(out, members_1, members_2, parts)
 
 
+def hold_error_mps(refresh_values: tuple) -> dict:
+    """RMS and max difference, along a 10 h track of the default mission in the sample field, between the
+    current at the vehicle (its depth, position and time) and the current of the profile sampled at the
+    last refresh (position and time then): the interpolation error of holding the profile."""
+    import copy
+
+    from glider_control.config import load_mission
+    from glider_control.runner import MissionRunner
+
+    m = load_mission(MISSION)
+    env = copy.copy(m.scenario.environment)
+    attach_ocean(env, Section(load_yaml(OCEAN)["ocean"], OCEAN, "ocean"))
+    runner = MissionRunner(
+        dataclasses.replace(m, scenario=dataclasses.replace(m.scenario, environment=env)),
+        output_period_s=10.0,
+    )
+    runner.run(max_duration_s=10 * 3600.0)
+    rows = [(r["time_s"], max(r["depth_m"], 0.0), r["north_m"], r["east_m"]) for r in runner.rows]
+    field = env.field
+
+    def current(t, z, n, e):
+        levels, north, east = field.currents.sample(field.time_at(t), *env.to_latlon(n, e))
+        return np.array([np.interp(z, levels, north), np.interp(z, levels, east)])
+
+    out = {}
+    for refresh in refresh_values:
+        diffs, last = [], None
+        for t, z, n, e in rows:
+            if last is None or t >= last[0] + refresh - 1e-9:
+                last = (t, n, e)
+            diffs.append(np.hypot(*(current(t, z, n, e) - current(last[0], z, last[1], last[2]))))
+        d = np.array(diffs)
+        out[f"ocean_hold_error_{int(refresh)}s_rms_mps"] = float(f"{np.sqrt(np.mean(d**2)):.2g}")
+        out[f"ocean_hold_error_{int(refresh)}s_max_mps"] = float(f"{d.max():.2g}")
+    return out
+
+
 def _refresh(out: dict, members_1: int, members_2: int, parts: tuple) -> dict:
+    if "hold" in parts:
+        out.update(hold_error_mps((60.0, 300.0, 900.0)))
     if "refresh" not in parts:
         return _ensemble(out, members_1, members_2, parts)
     reference = run_member(_with_refresh(60.0), 0)
@@ -172,6 +213,6 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--members-1", type=int, default=8, help="members timed on 1 worker")
     ap.add_argument("--members-2", type=int, default=100, help="members timed on 2 workers (100 x 24 h)")
-    ap.add_argument("--parts", default="sampling,engine,refresh,ensemble")
+    ap.add_argument("--parts", default="sampling,engine,hold,refresh,ensemble")
     a = ap.parse_args()
     print(json.dumps(measure_forecast(a.members_1, a.members_2, tuple(a.parts.split(","))), indent=2))
