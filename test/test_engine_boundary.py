@@ -39,10 +39,10 @@ def test_engine_and_control_have_no_ros_imports():
 
 
 def test_ocean_and_forecast_import_no_ros():
-    """glider_sim/ocean and glider_sim/forecast (the Dask ensemble) stay ROS-free, statically and when loaded."""
+    """glider_sim/ocean and glider_sim/forecast (the Dask ensemble) stay ROS-free, in source and loaded."""
     import subprocess
     import sys
-    files = list((ROOT / "glider_sim/ocean").rglob("*.py")) + list((ROOT / "glider_sim/forecast").rglob("*.py"))
+    files = [p for pkg in ("ocean", "forecast") for p in (ROOT / "glider_sim" / pkg).rglob("*.py")]
     assert len(files) >= 10
     for path in files:
         ros = imported_modules(path) & set(ROS_MODULES)
