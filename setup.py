@@ -35,6 +35,10 @@ setup(
         "matplotlib>=3.8",
         "dbdreader>=0.6",
         "tqdm>=4.60",
+        "xarray>=2024.1",                           # ocean fields (glider_sim.ocean)
+        "netCDF4>=1.6",
+        "dask>=2024.1",                             # forecast ensembles (glider_sim.forecast)
+        "distributed>=2024.1",
     ],
     zip_safe=True,
     data_files=[
@@ -45,6 +49,8 @@ setup(
         ("share/" + PACKAGE_NAME + "/config/missions", sorted(glob("config/missions/*.yaml"))),
         ("share/" + PACKAGE_NAME + "/config/ros", sorted(glob("config/ros/*.yaml"))),
         ("share/" + PACKAGE_NAME + "/config/fleets", sorted(glob("config/fleets/*.yaml"))),
+        ("share/" + PACKAGE_NAME + "/config/ocean",
+         sorted(glob("config/ocean/*.yaml") + glob("config/ocean/*.nc") + glob("config/ocean/*.csv"))),
         ("share/" + PACKAGE_NAME + "/launch", sorted(glob("launch/*.launch.py"))),
         # the executables `ros2 run glider_sim <node>` resolves
         ("lib/" + PACKAGE_NAME, sorted(glob("ros2_executables/*"))),

@@ -1,4 +1,5 @@
-"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast."""
+"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast,
+forecast."""
 from __future__ import annotations
 
 import argparse
@@ -215,6 +216,8 @@ def main(argv=None) -> int:
     gap_subcommands(sub)                             # gap, hindcast
     from .bag_cli import add_subcommands as bag_subcommands
     bag_subcommands(sub)                             # bag info, bag repair
+    from .forecast.cli import add_subcommand as forecast_subcommand
+    forecast_subcommand(sub)                         # forecast
     args = parser.parse_args(argv)
     try:
         return args.func(args)
