@@ -81,7 +81,7 @@ def main() -> None:
     out.update(measure_gap())
     from startup_bench import measure_startup  # `ros2 run glider_sim dynamics_node` to its first tick
     out.update(measure_startup())
-    from forecast_bench import measure_forecast    # mission ensembles on Dask, ocean-field sampling cost
+    from forecast_bench import measure_forecast  # mission ensembles on Dask, ocean-field sampling cost
     out.update(measure_forecast())
     print(json.dumps(out, indent=2))
 

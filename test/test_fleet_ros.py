@@ -8,17 +8,19 @@ import pytest
 import yaml
 
 pytestmark = pytest.mark.ros
-ONE_CYCLE = {"cycles": 1, "sleep_s": 600.0}          # a short mission for each glider
 CIRCLES = {"glider1": (34.0, 139.5), "glider2": (34.02, 139.5)}
 
 
 def fleet_file(tmp_path):
+    """The shipped fleet, each glider on the default mission moved onto a 500 m seabed for one
+    cycle (glider_sim.forecast.truth.shallow_variant): ~2.7 h of sim time instead of ~19 h."""
+    from glider_sim.forecast.truth import shallow_variant
     from glider_sim.resources import config_path
     fleet = yaml.safe_load(config_path("fleets/two_moorings.yaml").read_text())
     fleet["params"] = str(config_path("ros/mission.params.yaml"))
-    for name, glider in fleet["gliders"].items():
-        glider["scenario"] = str(config_path("missions/virtual_mooring.yaml"))
-        glider["parameters"] = {**glider.get("parameters", {}), **ONE_CYCLE}
+    mission = shallow_variant(config_path("missions/virtual_mooring.yaml"), tmp_path / "shallow.yaml")
+    for glider in fleet["gliders"].values():
+        glider["scenario"] = str(mission)
     path = tmp_path / "fleet.yaml"
     path.write_text(yaml.safe_dump(fleet))
     return path
@@ -44,7 +46,8 @@ def test_each_glider_finishes_its_mission_and_every_topic_belongs_to_a_glider(fl
     for topic in topics - shared:
         assert topic.split("/")[1] in CIRCLES, topic
     for name in CIRCLES:
-        assert {f"/{name}/odom", f"/{name}/actuators", f"/{name}/mission/state", f"/{name}/tick_ack"} <= topics
+        own = {f"/{name}/odom", f"/{name}/actuators", f"/{name}/mission/state", f"/{name}/tick_ack"}
+        assert own <= topics
     states = {name: [] for name in CIRCLES}
     fixes = {name: [] for name in CIRCLES}
     for topic, _type, _t, msg in decode_bag(fleet_bag):

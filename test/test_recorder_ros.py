@@ -87,11 +87,12 @@ def _ros(domain, monkeypatch, name):
 
 
 def _policies(pid):
-    """Scheduling policy -> names of the process's threads under it."""
+    """Scheduling policy -> (name, nice) of the process's threads under it."""
     out = {os.SCHED_IDLE: [], os.SCHED_OTHER: []}
     for tid in os.listdir(f"/proc/{pid}/task"):
         name = Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip()
-        out.setdefault(os.sched_getscheduler(int(tid)), []).append(name)
+        nice = os.getpriority(os.PRIO_PROCESS, int(tid))
+        out.setdefault(os.sched_getscheduler(int(tid)), []).append((name, nice))
     return out
 
 
@@ -174,12 +175,16 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
             proc = _spawn("glider_sim.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path)
-            # on its own, every thread of the recorder (DDS ones too) runs at idle priority, but
-            # for the watchdog that raises it while it is starved of CPU
-            _spin_until(executor, lambda: len(_policies(proc.pid)[os.SCHED_IDLE]) > 1, 10.0, proc,
-                        log_path, "idle priority")
+            # on its own, the recorder takes and writes at idle priority (its main thread); its DDS
+            # threads run at nice 10 and the watchdog that raises the main thread when it is
+            # starved of CPU at nice 0
+            _spin_until(executor, lambda: _policies(proc.pid)[os.SCHED_IDLE], 10.0, proc, log_path,
+                        "idle priority")
             policies = _policies(proc.pid)
-            assert policies[os.SCHED_OTHER] == ["priority_watch"], policies
+            assert policies[os.SCHED_IDLE] == [("python", 0)], policies
+            others = policies[os.SCHED_OTHER]
+            assert ("priority_watch", 0) in others and len(others) > 3, policies
+            assert {nice for name, nice in others if name != "priority_watch"} == {10}, policies
             _publish_ticks(node, executor, pubs, ticks)
             time.sleep(0.5)
             proc.send_signal(signal.SIGINT)

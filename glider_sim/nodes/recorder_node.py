@@ -8,9 +8,9 @@ Parameters
                       so a SIGKILL loses at most about that much
   discovery_period_s  0.5: how often (wall time) the graph is searched for new topics
   take_period_s       0.02: how often (wall time) the subscriptions are emptied into the bag
-  idle_priority       true: as its own process (not composed), run every thread under Linux
-                      SCHED_IDLE, only on CPU time the lockstep chain leaves free; while it
-                      is starved of CPU (a loaded machine) it runs at normal priority
+  idle_priority       true: as its own process (not composed), take and write under Linux
+                      SCHED_IDLE, only on CPU time the lockstep chain leaves free (normal
+                      priority while starved of CPU), with the DDS threads at nice 10
 
 Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped
 messages (/clock, Header-first types) at their own stamp, others at the last /clock published
@@ -30,6 +30,7 @@ SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and
 from __future__ import annotations
 
 import bisect
+import contextlib
 import os
 import sys
 import threading
@@ -50,6 +51,7 @@ from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, dec
 
 SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events", RECORDER_PROGRESS)
 WATCHDOG_THREAD = "priority_watch"
+DDS_NICE = 10               # the recorder's DDS threads: behind the chain, never starved for good
 CLOCK_HISTORY = 20_000      # recent /clock (source timestamp, sim time) pairs kept for log times
 
 
@@ -252,16 +254,6 @@ def _never_called(_data) -> None:
     """The reader node's subscriptions need a callback; no executor ever runs it."""
 
 
-def set_priority(policy: int, keep: int | None = None) -> None:
-    """Every thread of this process (DDS receive threads included) but `keep` under `policy`."""
-    for tid in os.listdir("/proc/self/task"):
-        if int(tid) != keep:
-            try:
-                os.sched_setscheduler(int(tid), policy, os.sched_param(0))
-            except ProcessLookupError:                    # the thread has just ended
-                pass
-
-
 def may_leave_idle() -> bool:
     """Linux lets a thread return from SCHED_IDLE to normal priority only with CAP_SYS_NICE
     (root) or an RLIMIT_NICE that allows nice 0 (sched(7))."""
@@ -270,26 +262,32 @@ def may_leave_idle() -> bool:
 
 
 class IdlePriority:
-    """SCHED_IDLE while the machine has CPU to spare, so recording never takes a core from the
-    lockstep chain; normal priority while starved (no batch taken for `starved_s`: other work holds
-    every core), and idle again after `calm_s` of regular batches. The deciding watchdog thread
-    stays at normal priority. Under flow control a recorder starved for good would stall the graph,
-    so where it could not come back from SCHED_IDLE it stays at normal priority."""
+    """The thread that takes and writes the messages (the executor's, the main thread) runs under
+    SCHED_IDLE while the machine has CPU to spare, so recording never takes a core from the lockstep
+    chain; at normal priority while starved (no batch taken for `starved_s`: other work holds every
+    core), and idle again after `calm_s` of regular batches. Under flow control a recorder starved
+    for good would stall the graph: where it could not come back from SCHED_IDLE it stays at
+    DDS_NICE. The DDS threads run at DDS_NICE, never idle: starved of CPU for long they could miss
+    the protocol's own deadlines (heartbeats, the participant lease) and lose a writer."""
 
     def __init__(self, node: RecorderNode, starved_s: float = 0.5, calm_s: float = 10.0):
         self.node, self.starved_s, self.calm_s = node, starved_s, calm_s
         self.idle = False
         self.boosts = 0
-        if not may_leave_idle():
-            node.get_logger().warning("recording at normal priority: this user may not return a "
-                                      "thread from SCHED_IDLE (no CAP_SYS_NICE, RLIMIT_NICE < 20)")
-            return
         self.calm_since = time.monotonic()
+        self.main = threading.main_thread().native_id
         self._thread = threading.Thread(target=self._watch, name="priority_watchdog", daemon=True)
         self._thread.start()
 
+    def _nice(self) -> None:
+        """Every thread but the watchdog (and the main one, when it may go idle) at DDS_NICE."""
+        for tid in map(int, os.listdir("/proc/self/task")):
+            if tid != self._thread.native_id and (tid != self.main or not may_leave_idle()):
+                with contextlib.suppress(ProcessLookupError):
+                    os.setpriority(os.PRIO_PROCESS, tid, DDS_NICE)
+
     def _set(self, idle: bool) -> None:
-        set_priority(os.SCHED_IDLE if idle else os.SCHED_OTHER, keep=self._thread.native_id)
+        os.sched_setscheduler(self.main, os.SCHED_IDLE if idle else os.SCHED_OTHER, os.sched_param(0))
         self.idle = idle
 
     def _watch(self) -> None:
@@ -298,8 +296,13 @@ class IdlePriority:
         except OSError:
             pass
         try:
+            self._nice()
+            if not may_leave_idle():
+                self.node.get_logger().info(f"recording at nice {DDS_NICE}: this user may not return a "
+                                            "thread from SCHED_IDLE (no CAP_SYS_NICE, RLIMIT_NICE < 20)")
+                return
             self._set(idle=True)
-        except OSError as exc:                            # not allowed here after all
+        except (AttributeError, OSError) as exc:          # not Linux, or not allowed here
             self.node.get_logger().warning(f"recording at normal priority: {exc}")
             return
         while True:
