@@ -46,12 +46,14 @@ class MissionRunner:
     """Steps the engine with the controller in the loop; keeps rows for plots and the summary."""
 
     def __init__(self, mission: Mission, faults: list[Fault] | tuple = (), autostart: bool = True,
-                 output_period_s: float | None = None, table_period_s: float | None = None):
+                 output_period_s: float | None = None, table_period_s: float | None = None, vehicle=None):
         """`table_period_s`: also keep the measured-data table (glider_sim.measured) of the sensor readings
-        the controller received, a row every table_period_s plus one at every GPS fix, in `table`."""
+        the controller received, a row every table_period_s plus one at every GPS fix, in `table`.
+        `vehicle`: the simulated vehicle when it differs from the one the controller knows
+        (mission.scenario.vehicle), e.g. an ensemble member's draw from a calibration posterior."""
         sc = mission.scenario
         self.mission = mission
-        self.sim = Simulator(sc.vehicle, sc.environment, seed=sc.seed)
+        self.sim = Simulator(vehicle or sc.vehicle, sc.environment, seed=sc.seed)
         init = dict(sc.initial)
         self.sim.reset(actuators=init.pop("actuators", {}), **init)
         self.controller = MissionController(mission.config, sc.vehicle, autostart=autostart)

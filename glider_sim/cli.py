@@ -1,4 +1,5 @@
-"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast."""
+"""`glider-sim` command line: steady, simulate, effects, mission, launch, replay, demo, gap, hindcast,
+forecast."""
 from __future__ import annotations
 
 import argparse
@@ -159,7 +160,8 @@ def _demo(args) -> int:
 
 def _launch(args) -> int:
     from .launcher import launch
-    result = launch(args.config, args.out, single_process=args.single_process, timeout_s=args.timeout)
+    result = launch(args.config, args.out, single_process=args.single_process, timeout_s=args.timeout,
+                    fleet=args.fleet)
     from glider_msgs_py.bag import bag_topics, read_bag
     messages = read_bag(args.out)
     topics = bag_topics(args.out)
@@ -202,7 +204,9 @@ def main(argv=None) -> int:
     p = sub.add_parser("effects", help="list the effect library")
     p.set_defaults(func=_effects)
     p = sub.add_parser("launch", help="run the ROS 2 node graph and record a bag")
-    p.add_argument("--config", required=True, help="ROS 2 params YAML (config/ros/graph.params.yaml)")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--config", help="ROS 2 params YAML (config/ros/graph.params.yaml)")
+    g.add_argument("--fleet", help="fleet YAML: several gliders, a namespace each (config/fleets/*.yaml)")
     p.add_argument("--out", required=True, help="bag directory to create")
     p.add_argument("--single-process", action="store_true")
     p.add_argument("--timeout", type=float, default=None, help="wall-clock limit [s]")
@@ -232,6 +236,8 @@ def main(argv=None) -> int:
     gap_subcommands(sub)                             # gap, hindcast
     from .bag_cli import add_subcommands as bag_subcommands
     bag_subcommands(sub)                             # bag info, bag repair
+    from .forecast.cli import add_subcommand as forecast_subcommand
+    forecast_subcommand(sub)                         # forecast
     args = parser.parse_args(argv)
     try:
         return args.func(args)
