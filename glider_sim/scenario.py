@@ -89,6 +89,9 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
         for key in settings.data:
             if key not in ACTUATOR_TYPES:
                 raise settings.error(str(key), f"is not an actuator ({', '.join(ACTUATOR_TYPES)})")
+            if key not in vehicle.actuators:
+                raise settings.error(str(key), f"vehicle {vehicle.name} has no {key} "
+                                               f"(it has {', '.join(vehicle.actuators)})")
         steps.append(Step(sec.string("name", f"step{i}"), _condition(sec.section("when")),
                           {k: settings.number(k) for k in settings.data}))
     end = _condition(root.section("end")) if root.has("end") else {}

@@ -105,7 +105,10 @@ def test_scenario_errors_name_file_and_field(tmp_path):
         load_scenario(bad)
     assert "s.yaml" in str(err.value) and "steps[0].when.depht_gt_m" in str(err.value)
     bad.write_text(f"vehicle: {ZHOU}\nsteps:\n  - {{when: {{after_s: 3}}, set: {{rudder: 1}}}}\n")
-    with pytest.raises(ConfigError, match="steps\\[0\\].set.rudder"):
+    with pytest.raises(ConfigError, match="steps\\[0\\].set.rudder.*has no rudder"):
+        load_scenario(bad)
+    bad.write_text(f"vehicle: {ZHOU}\nsteps:\n  - {{when: {{after_s: 3}}, set: {{flap: 1}}}}\n")
+    with pytest.raises(ConfigError, match="steps\\[0\\].set.flap.*is not an actuator"):
         load_scenario(bad)
 
 

@@ -13,8 +13,8 @@ from glider_sim.actuators import build_actuators
 from glider_sim.cli import main as gap_main
 from glider_sim.config import ConfigError
 from glider_sim.gap import hindcast as hc
+from glider_sim.gap.calibrate import parse_calibrate
 from glider_sim.gap.data import load_csv, load_measured
-from glider_sim.gap.search import AUTO_CALIBRATION, parse_calibrate
 from glider_sim.gap.segment import segment
 from glider_sim.gap.synthetic import generate
 from glider_sim.gap.workflow import run_gap
@@ -60,7 +60,7 @@ def test_missing_file_and_bad_calibrate_name(tmp_path):
     with pytest.raises(ConfigError) as exc:
         parse_calibrate("K_D0,warp")
     assert exc.value.source == "--calibrate" and exc.value.field == "warp"
-    assert parse_calibrate("auto") == AUTO_CALIBRATION == ("K_D0", "neutral_volume_m3", "K_L")
+    assert parse_calibrate("auto, K_D0,auto") == ("auto", "K_D0")
 
 
 def test_segments_of_the_test_mission(mission_csv):
@@ -136,7 +136,7 @@ def test_csv_with_a_subset_of_columns_nans_and_gaps(tmp_path, zhou):
     r = run_gap(path, zhou)
     assert r["named_effects"] == []
     assert set(r["rmse_before"]) == {"depth", "pitch", "surface_depth"}
-    assert r["not_testable"]["ocean_current"] == "0 GPS fix pairs (< 3)"
+    assert r["not_testable"]["ocean_current"] == "no dive between two GPS fixes"
     assert r["not_testable"]["cg_lateral_offset"] == "roll not measured"
     assert r["unmeasured_inputs"] == ["roll_mass_mm"]
 
