@@ -473,11 +473,12 @@ def implicit_correction(x, y0, u_in, P, B, h):
 
 
 @njit(cache=True)
-def stable_substep(x, u_in, P):
+def stable_substep(x, u_in, P, horizon=0.1):
     """Largest RK4 substep for the modes left explicit (the damping in stiff_damping is implicit):
     translational damping 2 K_D0 V, K_β V, K_L V over m + m_f, and near the surface the waterplane
     heave and pitch springs ω² = ρ g D L/(m + m_f3), ρ g D L³/12/J_yy. RK4 is stable for |λh| <~ 2.8;
-    returns 2/λ_max."""
+    returns 2/λ_max. `horizon`: the substep about to be taken, over which the surface crossing is
+    looked ahead."""
     I6, fm = generalized_inertia(u_in, P)
     V = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
     lam = (2.0 * P[Param.KD0] + abs(P[Param.KD])) * V / I6[0, 0]
@@ -489,17 +490,18 @@ def stable_substep(x, u_in, P):
         lam = max(lam, math.sqrt(rho_g * P[Param.HULL_D] * P[Param.HULL_L] ** 3 / 12.0 / I6[4, 4]))
         # while the hull is piercing the surface its wave damping switches on within a substep,
         # faster than the frozen implicit part follows: treat those rates as explicit then
-        if _emergence_changing(x, P):
+        if _emergence_changing(x, P, max(horizon, 0.1)):
             lam = max(lam, P[Param.SURF_ROT_DAMP] / min(I6[3, 3], I6[4, 4]),
                       P[Param.SURF_HEAVE_DAMP] / I6[2, 2])
     return 2.0 / lam if lam > 0.0 else np.inf
 
 
 @njit(cache=True)
-def _emergence_changing(x, P):
-    """The emerged share a tenth of a second ahead (depth and pitch at their current rates)
-    differs from now by more than 0.1 % of the hull: the surface crossing is under way."""
-    tau = 0.1
+def _emergence_changing(x, P, tau):
+    """The emerged share `tau` seconds ahead (depth and pitch at their current rates) differs
+    from now by more than 0.1 % of the hull: the surface crossing is under way. A look-ahead
+    shorter than the substep missed a crossing within it, and RK4 blew up on the wave damping
+    (a rolling Slocum G2 at the surface, 0.9 kg m² of roll inertia against 500 N m s)."""
     R = rotation(x[3], x[4], x[5])
     z_rate = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
     pitch_rate = x[10] * math.cos(x[3]) - x[11] * math.sin(x[3])
@@ -531,7 +533,7 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             h = left                                # last substep closes the interval exactly
         tt = t + done
         if mode == FREE:
-            hs = stable_substep(x, u_in, P)
+            hs = stable_substep(x, u_in, P, h)
             if hs < h:
                 h = left / math.ceil(left / hs)     # equal stable substeps over what is left
             # RK4 on the model less its stiff damping (frozen at the step start), then an implicit

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 CALIBRATE_HELP = ("vehicle parameters fitted (MAP, with the priors of the vehicle file) before the search: "
                   "'auto' = every parameter with a prior that the data can identify, or a comma-separated "
@@ -59,8 +60,21 @@ def _hindcast(args) -> int:
     write_table(args.out, rows, {"vehicle": vehicle.name, "source": "glider_sim hindcast",
                                  "measured": str(args.measured),
                                  "note": "windows re-initialised from the measured depth and heading; "
-                                         "speed_mps is the modelled speed through water"}, COLUMNS)
+                                         "speed_mps is the modelled speed through water; "
+                                         "vertical_water_velocity_mps = -(measured - modelled depth rate), "
+                                         "+ up"}, COLUMNS + hc.FLIGHT_COLUMNS)
     print(f"wrote {len(rows)} hindcast rows to {args.out}")
+    dives = hc.dive_currents(ctx, hc.position_basis(ctx, run), spec) if run.ok else []
+    if dives:
+        path = Path(args.out).with_suffix(".dives.csv")
+        write_table(path, dives, {"vehicle": vehicle.name, "source": "glider_sim hindcast",
+                                  "note": "depth-averaged current per dive: (GPS displacement between the "
+                                          "last fix before and the first after the dive - dead reckoning "
+                                          "through the water) / time free; m_water_*: the glider's own"},
+                    hc.DIVE_COLUMNS)
+        print(f"wrote the depth-averaged current of {len(dives)} dives to {path}")
+    else:
+        print("no dive between two GPS fixes: no per-dive current")
     return 0
 
 

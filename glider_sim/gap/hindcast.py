@@ -688,21 +688,34 @@ def dive_currents(ctx: Context, basis: PositionBasis, spec: ModelSpec) -> list[d
     return rows
 
 
+FLIGHT_COLUMNS = ("angle_of_attack_deg", "vertical_water_velocity_mps")
+DIVE_COLUMNS = ("dive", "t_start_s", "t_end_s", "duration_s", "time_free_s", "through_water_m",
+                "current_east_mps", "current_north_mps", "sigma_east_mps", "sigma_north_mps",
+                "m_water_vx", "m_water_vy", "m_initial_water_vx", "m_initial_water_vy")
+
+
 def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
-    """The full run as measured-data table rows (reading space; speed_mps = modelled speed through water)."""
+    """The full run as measured-data table rows (reading space), with the products of a flight model:
+    speed_mps = modelled speed through water, the angle of attack, and the vertical water velocity
+    w = −(measured − modelled depth rate), + up (Merckelbach et al. 2010, §2: w_water = w_measured −
+    w_glider)."""
     m = ctx.m
     last = {}
     for r, i in enumerate(run.rows):
         last[i] = r
+    depth_rate = np.gradient(_filled(m.col("depth_m"), np.nan), m.t)      # measured, + down
     rows = []
     for i in sorted(last):
         o = run.out[last[i]]
         row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m,
                "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
                "roll_deg": math.degrees(o[3]), "heading_deg": wrap_360(math.degrees(o[5])),
-               "north_m": o[0], "east_m": o[1], "speed_mps": o[6]}
-        for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "density_kgm3", "temperature_c",
-                  "salinity_psu"):
+               "north_m": o[0], "east_m": o[1], "speed_mps": o[O_SPEED],
+               "angle_of_attack_deg": math.degrees(o[O_AOA]),
+               "vertical_water_velocity_mps": -(depth_rate[i] - o[O_ZDOT]) if o[O_MODE] != dyn.RESTING
+               else math.nan}
+        for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "density_kgm3",
+                  "temperature_c", "salinity_psu"):
             row[c] = m.col(c)[i]
         rows.append(row)
     return rows

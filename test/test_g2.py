@@ -1,0 +1,102 @@
+"""The Slocum G2 with its rudder (config/vehicles/slocum_g2_shallow.yaml) against comet 2019, the MAP
+calibration's identifiability rule, the Slocum cache-file lookup, the per-dive current and the mission
+table that `glider-sim gap` reads."""
+import math
+import shutil
+
+import numpy as np
+import pytest
+from test_gap_slocum import SLOCUM
+
+from glider_sim.config import ConfigError
+from glider_sim.gap.calibrate import select_identifiable
+from glider_sim.resources import config_path
+from glider_sim.simulator import Simulator
+from glider_sim.vehicle import load_vehicle
+
+G2 = config_path("vehicles/slocum_g2_shallow.yaml")
+COMET = SLOCUM / "comet2019"
+SEGMENT = "comet-2019-222-02-154"
+needs_comet = pytest.mark.skipif(not (COMET / "dbd" / f"{SEGMENT}.dbd").exists(),
+                                 reason="shared comet 2019 data not present")
+
+
+def _turn(rudder_deg: float, pump_cc: float = -230.0, seconds: float = 400.0):
+    """Heading rate [rad/s] and speed through water over the last 150 s of a glide with the rudder held."""
+    sim = Simulator(load_vehicle(G2))
+    sim.reset(depth_m=20.0, pitch_deg=-25.0, speed_mps=0.3, actuators={"pump": pump_cc, "battery": 0.0,
+                                                                        "rudder": rudder_deg})
+    for name, value in (("pump", pump_cc), ("battery", 0.0), ("rudder", rudder_deg)):
+        sim.command(name, value)
+    headings, speeds = [], []
+    while sim.t < seconds:
+        sim.step(1.0)
+        if sim.t > seconds - 150.0:
+            st = sim.state()
+            headings.append(st.heading_rad)
+            speeds.append(st.speed_through_water_mps)
+    rate = np.polyfit(np.arange(len(headings)), np.unwrap(headings), 1)[0]
+    return rate, float(np.mean(speeds))
+
+
+def test_rudder_turn_rate_matches_comet():
+    """comet 2019 (docs/slocum_g2/results/rudder.md): r = k U² δ with k = 0.473 ± 0.011 on the rudder-held
+    spiral 034 (U 0.317 m/s diving) and 0.473 ± 0.055 on the heading-held dive 154 (U 0.355), 0.74 on 156:
+    0.048-0.060 rad/s per rad of rudder at comet's speeds. The model's turn rate per rudder, from a ±0.1 rad
+    rudder (the roll-trim turn cancels in the difference), lies within 0.040-0.075."""
+    delta = 0.1
+    r_plus, u = _turn(math.degrees(delta))
+    r_minus, _ = _turn(-math.degrees(delta))
+    assert r_plus > 0.0 > r_minus                            # + rudder turns to starboard (m_fin convention)
+    gain = (r_plus - r_minus) / (2.0 * delta)
+    assert 0.040 < gain < 0.075, (gain, u)
+    assert 0.25 < u < 0.45, u                                # comet's dives: U 0.32-0.36 m/s
+
+
+def test_a_parameter_the_data_cannot_see_is_held_at_its_prior():
+    """Posterior sd in prior units: (JᵀJ + I)^-1. A column the residuals do not feel leaves the sd at 1."""
+    rng = np.random.default_rng(3)
+    J = np.column_stack([rng.normal(size=200) * 5.0, np.zeros(200), rng.normal(size=200) * 0.02])
+    fitted, held = select_identifiable(J, ["K_D0", "cg_z_mm", "K_MR"])
+    assert fitted == ["K_D0"]
+    assert set(held) == {"cg_z_mm", "K_MR"}
+    assert "100 % of its prior sd" in held["cg_z_mm"]
+
+
+@needs_comet
+def test_cache_files_beside_the_data_or_named_are_found_and_missing_ones_named(tmp_path):
+    from glider_sim.gap.data import find_cache_dir, load_measured
+    here = tmp_path / "beside"
+    here.mkdir()
+    for ext in ("dbd", "ebd"):
+        shutil.copy(COMET / "dbd" / f"{SEGMENT}.{ext}", here)
+    files = [str(here / f"{SEGMENT}.dbd"), str(here / f"{SEGMENT}.ebd")]
+    with pytest.raises(ConfigError) as err:
+        find_cache_dir(files)
+    assert ".cac not found in" in str(err.value) and str(here) in str(err.value)
+    assert find_cache_dir(files, COMET / "cac") == str(COMET / "cac")          # --cache-dir
+    for cac in (COMET / "cac").glob("*.cac"):
+        shutil.copy(cac, here)
+    assert find_cache_dir(files) == str(here)                                  # beside the files
+    m = load_measured(here / f"{SEGMENT}.dbd", load_vehicle(G2))
+    assert m.meta["cache_dir"] == str(here)
+    assert 150.0 < np.nanmax(np.abs(m.col("pump_cc"))) < 233.5                 # m_ballast_pumped, ±233 cc
+    assert np.nanmax(np.abs(m.col("rudder_deg"))) < 13.5                        # m_fin ±0.234 rad
+    assert abs(np.nanmedian(m.col("battery_mm"))) < 1.0                         # 0.405 in about 0.4073 in
+
+
+def test_simulate_refuses_a_mission_file_and_mission_writes_the_gap_table(tmp_path, capsys):
+    from glider_sim.cli import main
+    from glider_sim.gap.data import load_measured
+    mission = config_path("missions/virtual_mooring.yaml")
+    assert main(["simulate", "--scenario", str(mission), "--out", str(tmp_path / "x.csv")]) == 2
+    assert "glider-sim mission --config" in capsys.readouterr().err
+    short = tmp_path / "one_cycle.yaml"      # its vehicle, tsukuyomi.yaml, is found among the shipped ones
+    short.write_text(mission.read_text().replace("  cycles: 2", "  cycles: 1"))
+    table = tmp_path / "mission.csv"
+    main(["mission", "--config", str(short), "--out", str(tmp_path / "plots"), "--table", str(table)])
+    out = capsys.readouterr().out
+    assert "GPS fixes) in" in out
+    m = load_measured(table)
+    assert np.nanmax(m.col("depth_m")) > 2000.0                                 # the dive to the seabed
+    assert len(m.fix_t) >= 2 and m.has("pump_cc") and m.has("battery_mm")
