@@ -40,11 +40,17 @@ def test_whole_workflow_runs_on_real_data_with_calibration(tmp_path, capsys):
                      "--calibrate", "auto", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     cal = r["calibration"]
-    assert set(cal) == {"K_D0", "neutral_volume_m3", "K_L"}
-    assert 0.050 < cal["neutral_volume_m3"] < 0.0526           # re-ballasted for ~1024 kg/m³ sea water
-    assert all(math.isfinite(v) and v > 0 for v in cal.values())
-    # Zhou's vehicle is not this glider: calibration and the search close part of the gap only
-    assert r["rmse_after"]["pitch"] < 0.9 * r["rmse_before"]["pitch"]
-    assert r["rmse_after"]["depth"] < 1.2 * r["rmse_before"]["depth"] < 1.0
-    assert 0.1 < r["gap_shrink"] < 0.9 and r["unexplained_channels"]
+    # Zhou's wingtip vehicle is not amadeus: its pitch trim is off by a battery offset of ~14 mm. The MAP
+    # fit calibrates it (and the ballasting) instead of naming a pitch sensor bias
+    assert {"battery_neutral_position_m", "neutral_volume_m3"} <= set(cal["fitted"])
+    assert cal["at_bound"] == [] and all(math.isfinite(v) for v in cal["values"].values())
+    prior = cal["prior"]["battery_neutral_position_m"]["value"]
+    assert 0.005 < cal["values"]["battery_neutral_position_m"] - prior < 0.03
+    assert 0.050 < cal["values"]["neutral_volume_m3"] < 0.0526        # re-ballasted for ~1024 kg/m³ sea water
+    assert "K_D" in cal["held"] and "held at its prior" in cal["held"]["K_D"]   # yos cannot show induced drag
+    named = {n["name"] for n in r["named_effects"]}
+    assert not named & {"pitch_sensor_bias", "battery_position_bias"}
+    assert r["rmse_after"]["pitch"] < 0.2 * r["rmse_before"]["pitch"]
+    assert r["rmse_after"]["depth"] < 1.0 < r["rmse_before"]["depth"]
+    assert r["gap_shrink"] > 0.6 and r["unexplained_channels"]
     assert r["verdict"] and (out / "report.md").exists() and (out / "vehicle_updated.yaml").exists()
