@@ -14,7 +14,10 @@ def _fmt(value) -> str:
     if value is None:
         return "nan"
     value = float(value)
-    return "nan" if math.isnan(value) else f"{value:.6g}"
+    if math.isnan(value):
+        return "nan"
+    # 6 significant digits, and at least millisecond resolution for large values (epoch times)
+    return f"{value:.6g}" if abs(value) < 1e5 else f"{value:.3f}"
 
 
 def write_table(path: str | Path, rows: list[dict], metadata: dict | None = None,

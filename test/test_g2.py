@@ -100,3 +100,29 @@ def test_simulate_refuses_a_mission_file_and_mission_writes_the_gap_table(tmp_pa
     m = load_measured(table)
     assert np.nanmax(m.col("depth_m")) > 2000.0                                 # the dive to the seabed
     assert len(m.fix_t) >= 2 and m.has("pump_cc") and m.has("battery_mm")
+
+
+@needs_comet
+@pytest.mark.parametrize("segment", ["comet-2019-222-02-154", "comet-2019-222-02-156"])
+def test_per_dive_current_and_flight_products_on_comet(tmp_path, segment, capsys):
+    """The hindcast's depth-averaged current of each 2.8 h dive (last fix before, first fix after, dead
+    reckoning through the water) against the glider's own m_water_vx/vy: within 3σ of ours (σ 0.011 m/s).
+    Measured: 154 (-0.125, +0.160) against (-0.111, +0.162); 156 (-0.342, +0.194) against (-0.346, +0.176).
+    The vertical water velocity of a flight model that fits is centred on zero (North Sea, no convection)."""
+    from glider_sim.cli import main
+    from glider_sim.measured import read_table
+    out = tmp_path / "h.csv"
+    assert main(["hindcast", "--measured", str(COMET / "dbd" / f"{segment}.dbd"), "--vehicle", str(G2),
+                 "--out", str(out), "--cache-dir", str(COMET / "cac")]) == 0
+    import csv
+    lines = [line for line in (tmp_path / "h.dives.csv").read_text().splitlines() if not line.startswith("#")]
+    dives = {k: [float(r[k]) for r in csv.DictReader(lines)] for k in lines[0].split(",")}
+    assert len(dives["dive"]) == 1 and dives["duration_s"][0] > 9000.0
+    for ours, theirs in (("current_east_mps", "m_water_vx"), ("current_north_mps", "m_water_vy")):
+        sigma = dives[ours.replace("current", "sigma")][0]
+        assert 0.005 < sigma < 0.03
+        assert abs(dives[ours][0] - dives[theirs][0]) < 3.0 * sigma, (ours, dives[ours][0], dives[theirs][0])
+    rows, _ = read_table(out)
+    w = np.array(rows["vertical_water_velocity_mps"], float)
+    aoa = np.array(rows["angle_of_attack_deg"], float)
+    assert abs(np.nanmedian(w)) < 0.01 and np.nanmedian(np.abs(aoa)) < 6.0

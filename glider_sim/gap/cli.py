@@ -64,7 +64,7 @@ def _hindcast(args) -> int:
                                          "vertical_water_velocity_mps = -(measured - modelled depth rate), "
                                          "+ up"}, COLUMNS + hc.FLIGHT_COLUMNS)
     print(f"wrote {len(rows)} hindcast rows to {args.out}")
-    dives = hc.dive_currents(ctx, hc.position_basis(ctx, run), spec) if run.ok else []
+    dives = hc.dive_currents(ctx, hc.position_basis(ctx, run), spec)
     if dives:
         path = Path(args.out).with_suffix(".dives.csv")
         write_table(path, dives, {"vehicle": vehicle.name, "source": "glider_sim hindcast",
@@ -74,7 +74,7 @@ def _hindcast(args) -> int:
                     hc.DIVE_COLUMNS)
         print(f"wrote the depth-averaged current of {len(dives)} dives to {path}")
     else:
-        print("no dive between two GPS fixes: no per-dive current")
+        print("no dive between two GPS fixes that the model flew through: no per-dive current")
     return 0
 
 

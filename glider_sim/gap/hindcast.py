@@ -615,23 +615,27 @@ class PositionBasis:
 
 
 def dive_pairs(m: Measured, depth: np.ndarray) -> list[tuple[int, int]]:
-    """(last fix before, first fix after) each dive: consecutive fixes with a depth beyond DIVE_DEPTH_M
-    between them."""
+    """(last fix before, first fix after) each dive, a stretch of rows deeper than DIVE_DEPTH_M: the
+    fixes glider operators difference for the depth-averaged current."""
     if len(m.fix_t) < 2:
         return []
-    idx = np.searchsorted(m.t, m.fix_t)
-    pairs = []
-    for j in range(len(m.fix_t) - 1):
-        a, b = idx[j], idx[j + 1]
-        if b > a and np.nanmax(depth[a:b]) > DIVE_DEPTH_M:
-            pairs.append((j, j + 1))
-    return pairs
+    under = np.nan_to_num(depth, nan=0.0) > DIVE_DEPTH_M
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], under.astype(int), [0]])))
+    last_before: dict[int, int] = {}           # first fix after a stretch -> last fix before it
+    for i0, i1 in zip(edges[::2], edges[1::2] - 1):
+        a = int(np.searchsorted(m.fix_t, m.t[i0], side="right")) - 1
+        b = int(np.searchsorted(m.fix_t, m.t[i1], side="left"))
+        if a >= 0 and b < len(m.fix_t):
+            # stretches with no fix between them (yo tops above DIVE_DEPTH_M, or a fix logged late
+            # after the dive began) are one dive, from its last fix before the final descent
+            last_before[b] = max(a, last_before.get(b, a))
+    return sorted((a, b) for b, a in last_before.items())
 
 
 def position_basis(ctx: Context, full: Run) -> PositionBasis:
     m = ctx.m
     pairs = dive_pairs(m, ctx.depth_ref)
-    if not pairs or not full.ok:
+    if not pairs:                                   # (dives the model did not fly through are left out)
         return PositionBasis.empty()
     n = len(m.t)
     out = np.full((n, NOUT), np.nan)
