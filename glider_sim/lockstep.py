@@ -93,7 +93,10 @@ class Lockstep:
     over) is no longer waited for. `actuator_wait_s` > 0: actuators whose node is not in the graph
     after that long (wall time) run internally; 0 waits for their nodes for ever. `max_wait_s`: a
     node that is in the protocol but silent that long is logged and the graph goes on with its last
-    values. Times passed as `now` are wall seconds (time.monotonic())."""
+    values. The first tick waits until every controller listens (`graph(listening=...)`: its
+    subscriptions matched, so it cannot miss the state at t = 0), except one still absent from the
+    graph after `actuator_wait_s`, which is waited for only once it joins. Times passed as `now`
+    are wall seconds (time.monotonic())."""
 
     def __init__(self, dt: float, actuators, controllers=(), *, max_wait_s: float = 5.0,
                  real_time_factor: float = 0.0, duration_s: float = math.inf,
@@ -121,6 +124,8 @@ class Lockstep:
         self.acked: dict[str, float] = {}
         self.nodes_in_graph: set[str] = set()
         self.controllers_seen: set[str] = set()
+        self.listening: frozenset = frozenset()     # controllers whose subscriptions have matched
+        self.absent: frozenset = frozenset()        # controllers not in the graph at the start
         self.recorder_present = False
         self.recorder_ready = False
         self.progress = -math.inf            # last /clock the recorder has written
@@ -145,10 +150,13 @@ class Lockstep:
     def recorder_progress(self, t: float) -> None:
         self.progress = max(self.progress, t)
 
-    def graph(self, nodes: set[str], recorder_present: bool, recorder_ready: bool) -> None:
-        """What the graph holds now: node names, and whether a recorder subscribes (to
-        everything it must record)."""
+    def graph(self, nodes: set[str], recorder_present: bool, recorder_ready: bool,
+              listening=None) -> None:
+        """What the graph holds now: node names, whether a recorder subscribes (to everything it
+        must record), and the controllers that listen (default: every one in the graph)."""
         self.nodes_in_graph = set(nodes)
+        self.listening = frozenset(self.controllers & self.nodes_in_graph if listening is None
+                                   else listening)
         self.recorder_present = recorder_present
         self.recorder_ready = recorder_ready
         self.controllers_seen |= self.controllers & self.nodes_in_graph
@@ -156,8 +164,9 @@ class Lockstep:
 
     @property
     def waited_controllers(self) -> frozenset:
-        """The controllers acknowledging ticks: all but those that have left the graph."""
-        return self.controllers - self.left
+        """The controllers acknowledging ticks: all but those that have left the graph, or were
+        absent at the start and have not joined since."""
+        return self.controllers - self.left - (self.absent - self.nodes_in_graph)
 
     # ---- what the tick waits for ------------------------------------------------------------
     @property
@@ -179,6 +188,9 @@ class Lockstep:
             missing = self._missing(self.reported, self.external, 0.0)
             if missing:
                 parts.append("actuator nodes " + ", ".join(node_of(a) for a in missing))
+            deaf = sorted(self.waited_controllers - self.listening)
+            if deaf:
+                parts.append("controllers " + ", ".join(deaf))
             if self.wait_for_recorder and not self.recorder_ready:
                 parts.append("the recorder (wait_for_recorder is true)")
             return " and ".join(parts)
@@ -228,6 +240,11 @@ class Lockstep:
                                if node_of(a) not in self.nodes_in_graph)
             if absent:
                 self._use_internal(absent, out, f"no node answered within {self.actuator_wait_s:.0f} s")
+            gone = self.waited_controllers - self.nodes_in_graph
+            if gone:
+                self.absent |= gone
+                out.append(Log("warning", f"going on without {', '.join(sorted(gone))}: not in the graph "
+                                          f"after {self.actuator_wait_s:.0f} s (waited for once it joins)"))
         waiting = self.waiting_for()
         if not waiting:
             self.phase = "acks"
@@ -247,6 +264,8 @@ class Lockstep:
                         "`-p internal_actuators:=true`")
                 if self.actuator_wait_s > 0:
                     hint += f" (automatic after {self.actuator_wait_s:.0f} s if they are not in the graph)"
+            elif "controllers" in waiting:
+                hint = "; start them with the same --params-file, or leave them out of lockstep_controllers"
             elif "recorder" in waiting:
                 hint = ("; start recorder_node, or set `-p wait_for_recorder:=false`")
             out.append(Log("info", f"waiting for {waiting}{hint}"))

@@ -20,7 +20,7 @@ def share_dir() -> Path | None:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_path
         try:
             return get_package_share_path(PACKAGE)
-        except (PackageNotFoundError, ValueError):
+        except (PackageNotFoundError, ValueError, OSError):    # OSError: AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass

@@ -15,6 +15,7 @@ def kinds(actions):
 def started(controllers=(), **kw):
     """A protocol past its start: both actuator nodes answered /clock = 0."""
     p = ls.Lockstep(1.0, ACTUATORS, controllers, **kw)
+    p.graph(set(controllers), recorder_present=False, recorder_ready=False)   # they listen
     assert kinds(p.advance(0.0)) == ["Clock", "Log"]             # /clock = 0; "waiting for ..."
     for a in ACTUATORS:
         p.reported_at(a, 0.0)
@@ -165,3 +166,26 @@ def test_a_controller_that_left_the_graph_is_no_longer_waited_for():
     assert p.advance(0.0) == [] and "glider1/mission_node" in p.waiting_for()
     p.graph({"glider2/mission_node", "glider1/pump_node", "glider2/pump_node"}, False, False)
     assert p.advance(0.1) == [ls.Clock(1.0)]
+
+
+def test_the_first_tick_waits_until_every_controller_listens():
+    """A controller whose subscriptions have not matched yet would miss the state at t = 0 and
+    answer a tick late (seen under load: 6.9 deg of pitch off the engine run)."""
+    p = started(controllers=("mission_node",))
+    p.graph({"mission_node"}, False, False, listening=set())
+    assert p.advance(0.0) == [] and p.waiting_for() == "controllers mission_node"
+    p.graph({"mission_node"}, False, False, listening={"mission_node"})
+    assert p.advance(0.0) == [ls.Tick(0.0)]
+
+
+def test_a_controller_absent_at_the_start_is_not_waited_for_until_it_joins():
+    p = ls.Lockstep(1.0, ACTUATORS, ("mission_node",), actuator_wait_s=10.0)
+    p.graph({"dynamics_node", "pump_node", "battery_node"}, False, False)
+    for a in ACTUATORS:
+        p.reported_at(a, 0.0)
+    assert kinds(p.advance(5.0)) == ["Clock", "Log"] and p.waiting_for() == "controllers mission_node"
+    out = p.advance(10.0)
+    # the state at t = 0, then /clock = 1 at once: no ack is awaited from it
+    assert out[1:] == [ls.Tick(0.0), ls.Clock(1.0)] and "going on without mission_node" in out[0].text
+    p.graph({"dynamics_node", "mission_node"}, False, False)
+    assert p.waited_controllers == {"mission_node"}              # it joined: from now on it is

@@ -113,7 +113,8 @@ def test_pip_install_in_a_bare_venv_gives_a_working_cli(tmp_path):
     pip = subprocess.run([str(venv / "bin/python"), "-m", "pip", "install", "-q", str(REPO)],
                          capture_output=True, text=True, timeout=1200)
     assert pip.returncode == 0, pip.stderr[-3000:]
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    outside = ("PYTHONPATH", "NUMBA_CACHE_DIR", "AMENT_PREFIX_PATH")      # as outside `make`
+    env = {k: v for k, v in os.environ.items() if k not in outside}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba")
     out = subprocess.run([str(venv / "bin/glider-sim"), "steady", "--vehicle",
                           str(venv / "share/glider_sim/config/vehicles/slocum_zhou.yaml"),
@@ -123,6 +124,10 @@ def test_pip_install_in_a_bare_venv_gives_a_working_cli(tmp_path):
     import json
     result = json.loads(out.stdout)
     assert result["speed_mps"] == __import__("pytest").approx(0.5466, abs=5e-4)   # Zhou 2012: 0.547 m/s
-    probe = subprocess.run([str(venv / "bin/python"), "-c", "import rclpy, glider_sim.nodes.dynamics_node"],
+    code = ("import rclpy, glider_sim.nodes.dynamics_node; "
+            "from glider_sim.resources import find_scenario; print(find_scenario('slocum_yo'))")
+    probe = subprocess.run([str(venv / "bin/python"), "-c", code],
                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert probe.returncode == 0, probe.stderr[-3000:]
+    # no AMENT_PREFIX_PATH (outside `make`): the share folder is found under the venv's prefix
+    assert probe.stdout.strip() == str((venv / "share/glider_sim/config/scenarios/slocum_yo.yaml").resolve())

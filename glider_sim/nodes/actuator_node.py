@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -28,6 +29,8 @@ from glider_sim.nodes.common import (
     vehicle_topic,
 )
 from glider_sim.nodes.readiness import publishers_matched
+
+MATCH_WAIT_S = 10.0     # at most this long (wall time) for the recorder's readers at the first tick
 
 
 class ActuatorNode(Node):
@@ -81,13 +84,22 @@ class ActuatorNode(Node):
         if math.isfinite(sea):
             self.pressure = max(sea, 0.0)
 
+    def _matched(self) -> bool:
+        publishers = {pub.topic_name: pub for pub in (self.joint_pub, self.power_pub)}
+        return publishers_matched(self, publishers, {})
+
     def _on_clock(self, msg: Clock) -> None:
+        t = convert.from_stamp(msg.clock)
         if not self.matched:               # answer no tick before every reader (recorder too) is matched
-            publishers = {pub.topic_name: pub for pub in (self.joint_pub, self.power_pub)}
-            self.matched = publishers_matched(self, publishers, {})
+            self.matched = self._matched()
             if not self.matched:
                 return                     # dynamics_node repeats the first /clock until all answer
-        t = convert.from_stamp(msg.clock)
+        if self.t == 0.0 and t > 0.0:
+            # the first tick: the recorder may have joined after this node answered /clock = 0
+            # (dynamics_node starts once it subscribes): wait until the writers have matched it too
+            deadline = time.monotonic() + MATCH_WAIT_S
+            while not self._matched() and time.monotonic() < deadline:
+                time.sleep(0.01)
         if self.t is not None and t > self.t:
             self.act.step(t - self.t, self.depth, self.pressure)
         self.t = t if self.t is None else max(self.t, t)

@@ -92,9 +92,9 @@ def _wait_for_acks(node, deadline: float) -> None:
 
 
 def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
-    """Init rclpy, build the nodes, spin them in one executor until a signal or until any node sets
-    `done`; then call each node's `finish()` (if any, in reverse order) before shutdown. Returns the
-    exit code."""
+    """Init rclpy, build the nodes, spin them in one executor until a signal or until a node sets
+    `done` (of the controllers, `is_controller`: all); then call each node's `finish()` (if any,
+    in reverse order) before shutdown. Returns the exit code."""
     ROS_ARGV[:] = list(argv if argv is not None else sys.argv)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
@@ -119,8 +119,14 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
         # when a node is done (its timeout alone does not: it only counts while idle)
         finished = Future()
 
+        controllers = [n for n in nodes if getattr(n, "is_controller", False)]
+        others = [n for n in nodes if not getattr(n, "is_controller", False)]
+
         def check() -> None:
-            if stop.is_set() or not rclpy.ok() or any(getattr(n, "done", False) for n in nodes):
+            """Done: a signal, any other node done (the schedule's end), or every controller done
+            (a fleet's missions end one by one)."""
+            if stop.is_set() or not rclpy.ok() or any(getattr(n, "done", False) for n in others) \
+                    or (controllers and all(n.done for n in controllers)):
                 finished.set_result(True)
 
         nodes[0].create_timer(0.05, check, clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -184,6 +184,22 @@ class SimulatedVehicle:
             if infos and all(i.node_name == names.RECORDER_READER for i in infos):
                 self.record_only.add(topic)
 
+    def listening(self, controllers) -> set[str]:
+        """The controllers (protocol keys) that subscribe to this vehicle's status and that every
+        publisher of this vehicle has matched: a volatile writer sends nothing to a reader it has
+        not matched yet, and the controller would miss the state at t = 0."""
+        keys = {self.key(c) for c in controllers}
+        deaf = set()
+        subscribed_to_status = set()
+        for topic, pub in self.pub.items():
+            infos = self.node.get_subscriptions_info_by_topic(topic)
+            subs = {f"{i.node_namespace.rstrip('/')}/{i.node_name}".lstrip("/") for i in infos}
+            if topic == self.topic(names.STATUS):
+                subscribed_to_status = subs & keys
+            if pub.get_subscription_count() < len(infos):
+                deaf |= subs & keys
+        return subscribed_to_status - deaf
+
     def recorder_subscribed(self, with_controllers: bool) -> bool:
         """The recorder subscribes to this vehicle's topics (and the node's publishers have matched
         it: a volatile writer sends nothing to a reader it has not matched yet), to the actuator
@@ -210,6 +226,7 @@ class DynamicsNode(Node):
         dt = self._number("dt", self.dt_default, positive=True)
         duration = self._number("duration_s", 0.0)
         controllers = set(declare(self, "lockstep_controllers", [""])) - {""}
+        self.controller_names = controllers
         self.protocol = lockstep.Lockstep(
             dt, [v.key(a) for v in self.vehicles for a in v.sim.actuators],
             [v.key(c) for v in self.vehicles for c in controllers],
@@ -333,7 +350,11 @@ class DynamicsNode(Node):
         elif self.protocol.recorder_present and not present:
             self.get_logger().warning("the recorder left the graph: no longer waiting for it")
         left = self.protocol.left
-        self.protocol.graph(nodes, present, ready)
+        listening = set()
+        if self.protocol.phase == "start":
+            for v in self.vehicles:
+                listening |= v.listening(self.controller_names)
+        self.protocol.graph(nodes, present, ready, listening if self.protocol.phase == "start" else None)
         for name in sorted(self.protocol.left - left):
             self.get_logger().info(f"{name} left the graph: its ticks are no longer waited for")
         for v in self.vehicles:

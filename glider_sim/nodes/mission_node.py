@@ -41,6 +41,7 @@ CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg
 
 
 class MissionNode(Node):
+    is_controller = True          # a single-process graph ends when every controller is done
     def topic(self, name: str) -> str:
         return vehicle_topic(self, name)
 
@@ -163,7 +164,7 @@ class MissionNode(Node):
 
     def _try_tick(self) -> None:
         """Step once the tick's depth, IMU and altimeter messages have all arrived."""
-        while self.ready and self.pending and not self.done:
+        while self.ready and self.pending:
             t = convert.from_stamp(self.pending[0].header.stamp)
             if self.depth_count <= self.ticks or self.imu_t < t - 1e-6 or self.alt_t < t - 1e-6:
                 return
@@ -173,6 +174,9 @@ class MissionNode(Node):
 
     def _step(self, t: float) -> None:
         from glider_control.mission import Observation
+        if self.done:            # mission over: still acknowledge, for the rest of a single-process fleet
+            self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
+            return
         roll, pitch, heading = self.attitude
         obs = Observation(t=t, depth_m=self.depth, pitch_rad=pitch, roll_rad=roll, heading_rad=heading,
                           altitude_m=self.altitude, fix=self.fix, actuators=dict(self.positions),

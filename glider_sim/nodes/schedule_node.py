@@ -35,6 +35,7 @@ def status_values(msg: DiagnosticArray) -> dict[str, str]:
 
 
 class ScheduleNode(Node):
+    is_controller = True          # a single-process graph ends when every controller is done
     def topic(self, name: str) -> str:
         return vehicle_topic(self, name)
 
@@ -89,7 +90,7 @@ class ScheduleNode(Node):
                 self.cmd[actuator].publish(Float64(data=float(value)))
             self.state_pub.publish(convert.mission_state(step.name))
             self.get_logger().info(f"t = {t:.0f} s: {step.name} at {depth:.1f} m")
-        if self.schedule.finished:
+        if self.schedule.finished and not self.done:
             self.state_pub.publish(convert.mission_state("finished"))
             self.done = True
         self.ack_pub.publish(Header(stamp=msg.header.stamp, frame_id=node_id(self)))
