@@ -178,8 +178,8 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
             # on its own, the recorder takes and writes at idle priority (its main thread); its DDS
             # threads run at nice 10 and the watchdog that raises the main thread when it is
             # starved of CPU at nice 0
-            _spin_until(executor, lambda: _policies(proc.pid)[os.SCHED_IDLE], 10.0, proc, log_path,
-                        "idle priority")
+            _spin_until(executor, lambda: _policies(proc.pid)[os.SCHED_IDLE] == [("python", 0)], 10.0,
+                        proc, log_path, lambda: f"idle priority: {_policies(proc.pid)}")
             policies = _policies(proc.pid)
             assert policies[os.SCHED_IDLE] == [("python", 0)], policies
             others = policies[os.SCHED_OTHER]

@@ -280,11 +280,17 @@ class IdlePriority:
         self._thread.start()
 
     def _nice(self) -> None:
-        """Every thread but the watchdog (and the main one, when it may go idle) at DDS_NICE."""
+        """Every thread but the watchdog (and the main one, when it may go idle) at DDS_NICE and
+        normal policy: threads the main thread starts while idle inherit SCHED_IDLE (re-applied
+        on every watchdog pass)."""
+        leave_idle = may_leave_idle()
         for tid in map(int, os.listdir("/proc/self/task")):
-            if tid != self._thread.native_id and (tid != self.main or not may_leave_idle()):
+            if tid != self._thread.native_id and (tid != self.main or not leave_idle):
                 with contextlib.suppress(ProcessLookupError):
-                    os.setpriority(os.PRIO_PROCESS, tid, DDS_NICE)
+                    if leave_idle and os.sched_getscheduler(tid) == os.SCHED_IDLE:
+                        os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+                    if os.getpriority(os.PRIO_PROCESS, tid) != DDS_NICE:
+                        os.setpriority(os.PRIO_PROCESS, tid, DDS_NICE)
 
     def _set(self, idle: bool) -> None:
         os.sched_setscheduler(self.main, os.SCHED_IDLE if idle else os.SCHED_OTHER, os.sched_param(0))
@@ -307,6 +313,7 @@ class IdlePriority:
             return
         while True:
             time.sleep(0.5)
+            self._nice()
             now = time.monotonic()
             last = self.node.last_take
             if last is not None and now - last > self.starved_s:
