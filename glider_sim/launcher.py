@@ -19,6 +19,7 @@ import yaml
 
 from glider_msgs_py.names import NAMESPACE
 
+from .actuators import ACTUATOR_TYPES
 from .config import ConfigError, load_yaml
 from .lockstep import ACK_TIMEOUT_S
 
@@ -105,10 +106,10 @@ def stop_recorder(proc: subprocess.Popen, bag_dir: Path, stall_s: float = RECORD
     return proc.returncode
 
 
-ACTUATOR_ORDER = ("pump", "battery", "wingtip", "roll_mass")
+ACTUATOR_ORDER = tuple(ACTUATOR_TYPES)       # pump, battery, wingtip, roll_mass, rudder
 
 
-def _vehicle(scenario_path: Path, namespace: str = "", parameters: dict | None = None) -> dict:
+def vehicle_plan(scenario_path: Path, namespace: str = "", parameters: dict | None = None) -> dict:
     """What the graph runs for one vehicle: its controller, its actuator nodes, its namespace."""
     from .scenario import load_scenario
     scenario = load_scenario(scenario_path)
@@ -138,8 +139,19 @@ def load_fleet(fleet_file: str | Path) -> tuple[Path, list[dict]]:
         if not isinstance(extra, dict):
             raise ConfigError(fleet_file, f"gliders.{name}.parameters", "must map node parameters to values")
         path = find_scenario(entry["scenario"], [fleet_file], field=f"gliders.{name}.scenario")
-        vehicles.append(_vehicle(path, f"/{name}", extra))
+        vehicles.append(vehicle_plan(path, f"/{name}", extra))
     return params, vehicles
+
+
+def graph_nodes(vehicles: list[dict], record: bool = True) -> list[tuple[str, str, str]]:
+    """The processes of a multi-process graph, in start order: (process name, executable, namespace).
+    Shared by `launch` and launch/glider_graph.launch.py."""
+    out = [("recorder_node", "recorder_node", "")] if record else []
+    for v in vehicles:
+        prefix = v["namespace"].strip("/") + "/" if v["namespace"] else ""
+        out += [(f"{prefix}{a}_node", f"{a}_node", v["namespace"]) for a in v["actuators"]]
+        out.append((prefix + v["controller"], v["controller"], v["namespace"]))
+    return out + [("dynamics_node", "dynamics_node", "")]
 
 
 def launch(params_file: str | Path | None, out_dir: str | Path, single_process: bool = False,
@@ -152,14 +164,14 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
         params_file, vehicles = load_fleet(fleet)
     else:
         params_file = Path(params_file).resolve()
-        vehicles = [_vehicle(scenario_from_params(params_file))]
+        vehicles = [vehicle_plan(scenario_from_params(params_file))]
     out_dir = Path(out_dir).resolve()
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ConfigError(out_dir, "--out", "bag directory exists and is not empty")
     env = ros_env(env)
     log_dir = Path(log_dir) if log_dir else out_dir.parent / (out_dir.name + "_logs")
     log_dir.mkdir(parents=True, exist_ok=True)
-    params_file = _resolved_params(params_file, vehicles, record, fleet is not None, log_dir / "params.yaml")
+    params_file = resolved_params(params_file, vehicles, record, fleet is not None, log_dir / "params.yaml")
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name, cmd):
@@ -176,20 +188,18 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
                                  *[arg for p in plan for arg in ("--vehicle", p)]))
             controllers = [procs["graph"]]
         else:
-            if record:
-                start("recorder_node", _node("glider_sim.nodes.recorder_node", params_file,
-                                             {"output": str(out_dir)}))
-            controllers = []
-            for v in vehicles:
-                remap = ["-r", f"__ns:={v['namespace']}"] if v["namespace"] else []
-                prefix = v["namespace"].strip("/") + "/" if v["namespace"] else ""
-                for a in v["actuators"]:
-                    start(f"{prefix}{a}_node", _node("glider_sim.nodes.actuator_node", params_file, {}, a,
-                                                     remap=remap))
-                start(prefix + v["controller"], _node(f"glider_sim.nodes.{v['controller']}", params_file, {},
-                                                      remap=remap))
-                controllers.append(procs[prefix + v["controller"]])
-            start("dynamics_node", _node("glider_sim.nodes.dynamics_node", params_file, {}))
+            controller_names = {v["controller"] for v in vehicles}
+            for name, exe, namespace in graph_nodes(vehicles, record):
+                remap = ["-r", f"__ns:={namespace}"] if namespace else []
+                actuator = exe.removesuffix("_node")
+                if actuator in ACTUATOR_TYPES:
+                    cmd = _node("glider_sim.nodes.actuator_node", params_file, {}, actuator, remap=remap)
+                else:
+                    cmd = _node(f"glider_sim.nodes.{exe}", params_file,
+                                {"output": str(out_dir)} if exe == "recorder_node" else {}, remap=remap)
+                start(name, cmd)
+            controllers = [procs[name] for name, exe, _ in graph_nodes(vehicles, record)
+                           if exe in controller_names]
         while any(c.poll() is None for c in controllers):
             if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
                 break
@@ -210,7 +220,7 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
             "vehicles": {v["namespace"] or NAMESPACE: str(v["scenario"]) for v in vehicles}}
 
 
-def _resolved_params(params_file: Path, vehicles: list[dict], record: bool, fleet: bool, out: Path) -> Path:
+def resolved_params(params_file: Path, vehicles: list[dict], record: bool, fleet: bool, out: Path) -> Path:
     """A copy of the params file with absolute scenario paths (and, for a fleet, the vehicles and each
     namespace's own entries), plus what the launcher knows: it starts the actuator nodes itself."""
     params = load_yaml(params_file)
