@@ -11,7 +11,7 @@
 #   [zhou]   Zhou 2012 (shared/reference/seed003_zhou.md), Slocum shallow masses and coefficients.
 #   [gs]     glidersim (L. Merckelbach, the peer's Slocum simulator): SlocumShallow100Hardware, FinModel.
 #   [derived] computed from the above in docs/slocum_g2/scripts/derive_vehicle.py (see derivation.md).
-#   [estimate] an engineering estimate; its uncertainty is in the priors sidecar.
+#   [estimate] an engineering estimate; its uncertainty is in `priors:` below.
 # The derivation of every value: docs/slocum_g2/derivation.md; the priors for calibration are in `priors:`.
 # Body frame FRD with the origin at the centre of buoyancy; positions in metres.
 # Actuator zero points (`logging:` at the end). pump_cc = m_ballast_pumped (+ buoyant), 1:1. battery_mm is, as

@@ -28,8 +28,8 @@ PEER = {"mg_kg": 73.3, "Vg_m3": 0.071556, "Cd0": 0.169913, "epsilon_per_pa": 5e-
 GF = {"S_m2": 0.1, "AR": 7.0, "sweep_rad": math.radians(43.0), "ah_per_rad": 3.8, "e_osborne": 0.8,
       "Cd1_hull": 9.7}
 
-ENG = ("m_depth", "m_pitch", "m_roll", "m_heading", "m_fin", "c_fin", "m_battpos", "c_battpos", "m_ballast_pumped",
-       "m_speed", "m_lat", "m_lon", "c_heading", "x_dr_state", "m_is_ballast_pump_moving",
+ENG = ("m_depth", "m_pitch", "m_roll", "m_heading", "m_fin", "c_fin", "m_battpos", "c_battpos",
+       "m_ballast_pumped", "m_speed", "m_lat", "m_lon", "c_heading", "x_dr_state", "m_is_ballast_pump_moving",
        "m_is_battpos_moving")
 
 

@@ -21,10 +21,10 @@ import copy
 import math
 from pathlib import Path
 
+import comet
 import numpy as np
 from scipy.optimize import brentq, least_squares, root
 
-import comet
 from glider_sim import dynamics as dyn
 from glider_sim.steady import _state, solve_steady, uniform_profile
 from glider_sim.vehicle import load_vehicle, parse_vehicle
@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parents[3]
 VEHICLE = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"
 RHO = 1024.0
 DEPTH = 20.0
-NEUTRAL_IN = comet.PEER["T3"] / -comet.PEER["T2_per_m"] / 0.0256   # m_battpos that levels the glider at dV = 0
+# m_battpos that levels the glider at dV = 0
+NEUTRAL_IN = comet.PEER["T3"] / -comet.PEER["T2_per_m"] / 0.0256
 BATT_YO_IN = 0.405                  # d_/c_pitch_value of yo10.ma, the battery during every yo
 BATT_YO_MM = (BATT_YO_IN - NEUTRAL_IN) * 25.4                       # the vehicle's battery_mm for it
 PUMP = 230.0                        # |m_ballast_pumped| in steady flight (229.3-230.5 cc medians)
@@ -68,12 +69,14 @@ def rudder_loads(x, delta, P, rho, rud=RUDDER):
     side-force increment ΔY = −q S_r a_r [sat(δ + β_r) − sat(β_r)], induced-drag increment
     ΔX = −q S_r a_r²/(π A_r) [sat(δ + β_r)² − sat(β_r)²], applied at r_r = (x_r, 0, z_r);
     β_r = atan((v + r x_r − p z_r)/u) is the local sideslip at the rudder, q = ½ρV²."""
-    u, v, w, p, q_, r = x[6], x[7], x[8], x[9], x[10], x[11]
+    u, v, w, p, r = x[6], x[7], x[8], x[9], x[11]
     V2 = u * u + v * v + w * w
     qd = 0.5 * rho * V2 * rud["area_m2"]
     br = math.atan2(v + r * rud["x_m"] - p * rud["z_m"], max(u, 1e-6))
     s = rud["stall_rad"]
-    sat = lambda a: min(max(a, -s), s)
+
+    def sat(a):
+        return min(max(a, -s), s)
     a1, a0 = sat(delta + br), sat(br)
     dY = -qd * rud["lift_slope_per_rad"] * (a1 - a0)
     dX = -qd * rud["lift_slope_per_rad"] ** 2 / (math.pi * rud["aspect_ratio"]) * (a1 * a1 - a0 * a0)
@@ -124,10 +127,13 @@ def main() -> None:
     cd1 = comet.cd1_estimate()
     qS = 0.5 * RHO * comet.GF["S_m2"]
     L += ["## 1. Hydrodynamic coefficients (K = ½ρSC, ρ = 1024 kg/m³, S = 0.1 m²)", "",
-          f"- a_w = 2πA/(2 + √(A²(1 + tan²Λ) + 4)) = {aw:.4f} /rad (A = 7, Λ = 43°); a_w + a_h = {aw + 3.8:.4f} /rad",
+          f"- a_w = 2πA/(2 + √(A²(1 + tan²Λ) + 4)) = {aw:.4f} /rad (A = 7, Λ = 43°); "
+          f"a_w + a_h = {aw + 3.8:.4f} /rad",
           f"- Cd1 = a_w²/(π e A) + 9.7 = {cd1 - 9.7:.4f} + 9.7 = {cd1:.4f} /rad²",
-          f"- K_L = {qS * (aw + 3.8):.2f} kg/m/rad; K_D = {qS * cd1:.2f} kg/m/rad²; K_D0 = {qS * comet.PEER['Cd0']:.3f} kg/m "
-          f"(peer Cd0 {comet.PEER['Cd0']:.4f}); with Cd0 0.19-0.20 (our fit on these files) K_D0 = {qS * 0.19:.2f}-{qS * 0.201:.2f}",
+          f"- K_L = {qS * (aw + 3.8):.2f} kg/m/rad; K_D = {qS * cd1:.2f} kg/m/rad²; "
+          f"K_D0 = {qS * comet.PEER['Cd0']:.3f} kg/m "
+          f"(peer Cd0 {comet.PEER['Cd0']:.4f}); with Cd0 0.19-0.20 (our fit on these files) "
+          f"K_D0 = {qS * 0.19:.2f}-{qS * 0.201:.2f}",
           f"- hull side-force slope a_h·½ρS = {qS * 3.8:.1f} kg/m/rad", ""]
     # 2. trim masses
     T2_true = comet.PEER["T2_per_m"] * 0.0256 / 0.0254
@@ -139,48 +145,61 @@ def main() -> None:
           "Static moment balance about the CB in a steady glide (φ = 0, small α): "
           "tan θ = [ρ x_p ΔV + (K_M + m_f3 − m_f1) α V²/g − fm_x] / fm_z, so per unit of battery travel "
           "T2 = −m_b/fm_z and at ΔV = 0 T3 = −fm_x0/fm_z.", "",
-          f"- T2 per true metre = {comet.PEER['T2_per_m']:.3f} × 2.56/2.54 = {T2_true:.3f} /m (glidertrim converts inches with 2.56 cm)",
-          f"- m_b = {m_b} kg (Zhou Table 2.2) → fm_z = m_b/|T2| = {fm_z:.4f} kg m, BG = {1e3 * fm_z / v.total_mass:.2f} mm",
-          f"- fm_x0 = −T3·fm_z = {fm_x0:.4f} kg m (CG {1e3 * -fm_x0 / v.total_mass:.2f} mm aft of the CB at m_battpos = 0): "
+          f"- T2 per true metre = {comet.PEER['T2_per_m']:.3f} × 2.56/2.54 = {T2_true:.3f} /m "
+          "(glidertrim converts inches with 2.56 cm)",
+          f"- m_b = {m_b} kg (Zhou Table 2.2) → fm_z = m_b/|T2| = {fm_z:.4f} kg m, "
+          f"BG = {1e3 * fm_z / v.total_mass:.2f} mm",
+          f"- fm_x0 = −T3·fm_z = {fm_x0:.4f} kg m (CG {1e3 * -fm_x0 / v.total_mass:.2f} mm aft of the CB "
+          "at m_battpos = 0): "
           f"the battery's neutral position (CG under the CB) is m_battpos = T3/|T2| = {NEUTRAL_IN:.4f} in "
           f"(glidertrim units), {NEUTRAL_IN * 25.4:.2f} mm forward of m_battpos = 0; the yo's 0.405 in is "
           f"battery_mm = {BATT_YO_MM:+.3f}",
-          f"- battery at 0.40 m + {NEUTRAL_IN * 25.4:.2f} mm = {0.40 + NEUTRAL_IN * 0.0254:.5f} m at neutral; fixed mass 8.0 kg at "
-          f"z = fm_z/8 = {fm_z / 8:.6f} m, x = −m_b·{0.40 + NEUTRAL_IN * 0.0254:.5f}/8 = {-m_b * (0.40 + NEUTRAL_IN * 0.0254) / 8:.5f} m", ""]
+          f"- battery at 0.40 m + {NEUTRAL_IN * 25.4:.2f} mm = {0.40 + NEUTRAL_IN * 0.0254:.5f} m "
+          "at neutral; fixed mass 8.0 kg at "
+          f"z = fm_z/8 = {fm_z / 8:.6f} m, x = −m_b·{0.40 + NEUTRAL_IN * 0.0254:.5f}/8 = "
+          f"{-m_b * (0.40 + NEUTRAL_IN * 0.0254) / 8:.5f} m", ""]
     P = v.param_vector()
-    L.append(f"- check, the file's parameter vector (battery at neutral): fm_x = {P[dyn.FM_X] + P[dyn.MP] * P[dyn.RP_X]:.5f}, fm_z = "
+    L.append("- check, the file's parameter vector (battery at neutral): "
+             f"fm_x = {P[dyn.FM_X] + P[dyn.MP] * P[dyn.RP_X]:.5f}, fm_z = "
              f"{P[dyn.FM_Z] + P[dyn.MP] * P[dyn.RP_Z]:.4f} kg m, total mass {P[dyn.MASS]:.2f} kg")
 
     def slope(km):
         vv = vehicle(K_M=km)
         up = solve_steady(vv, +PUMP, BATT_YO_MM, density=RHO, depth_m=DEPTH)
         dn = solve_steady(vv, -PUMP, BATT_YO_MM, density=RHO, depth_m=DEPTH)
-        return (math.tan(math.radians(up.pitch_deg)) - math.tan(math.radians(dn.pitch_deg))) / (2 * PUMP * 1e-6)
+        return ((math.tan(math.radians(up.pitch_deg)) - math.tan(math.radians(dn.pitch_deg)))
+                / (2 * PUMP * 1e-6))
     target = comet.PEER["T1_per_m3"]
     km = brentq(lambda k: slope(k) - target, -150.0, 60.0, xtol=0.05)
     km_data = brentq(lambda k: slope(k) - 2061.0, -150.0, 60.0, xtol=0.05)
     munk = v.added_mass[2] - v.added_mass[0]
     L += [f"- K_M reproducing T1 = {target:.0f} /m³ between ±{PUMP:.0f} cc (6-DOF steady glides, ρ {RHO}, "
-          f"{DEPTH:.0f} m, battery {BATT_YO_MM:.2f} mm): **K_M = {km:.1f} kg/rad** (total with the Munk moment "
-          f"m_f3 − m_f1 = {munk:.1f}: {km + munk:+.1f}); for our T1 on these files (2061 /m³): K_M = {km_data:.1f}",
+          f"{DEPTH:.0f} m, battery {BATT_YO_MM:.2f} mm): **K_M = {km:.1f} kg/rad** "
+          "(total with the Munk moment "
+          f"m_f3 − m_f1 = {munk:.1f}: {km + munk:+.1f}); for our T1 on these files (2061 /m³): "
+          f"K_M = {km_data:.1f}",
           f"- the file holds K_M = {v.hydro['K_M']:.1f}", ""]
     # 3. steady glides of the file
-    L += [f"## 3. Steady glides of the file (glider-sim steady, effects off, ρ 1024, 20 m, m_battpos 0.405 in = battery {BATT_YO_MM:+.3f} mm)", "",
-          "| pump cc | pitch deg | peer relation deg | measured pitch deg (median, 3 segments) | U m/s | w m/s | α deg | "
+    L += ["## 3. Steady glides of the file (glider-sim steady, effects off, ρ 1024, 20 m, "
+          f"m_battpos 0.405 in = battery {BATT_YO_MM:+.3f} mm)", "",
+          "| pump cc | pitch deg | peer relation deg | measured pitch deg (median, 3 segments) | U m/s | "
+          "w m/s | α deg | "
           "steady model w (peer) m/s | measured w m/s (median) |", "|---|---|---|---|---|---|---|---|---|"]
     meas = {"dive": (-25.50, -25.60, -25.90), "climb": (26.80, 25.20, 24.70)}
     meas_w = {"dive": (0.137, 0.160, 0.162), "climb": (-0.169, -0.130, -0.128)}
     for pc, ph in ((-PUMP, "dive"), (PUMP, "climb")):
         s = solve_steady(v, pc, BATT_YO_MM, density=RHO, depth_m=DEPTH)
         th = math.radians(s.pitch_deg)
-        U, a = comet.steady_flight(np.array([th]), np.array([RHO]), np.array([pc]), np.array([DEPTH * RHO * 9.81]),
-                                   eps=0.0)
+        U, a = comet.steady_flight(np.array([th]), np.array([RHO]), np.array([pc]),
+                                   np.array([DEPTH * RHO * 9.81]), eps=0.0)
         wm = float(-U[0] * math.sin(th + math.copysign(a[0], th)))
-        L.append(f"| {pc:+.0f} | {s.pitch_deg:+.2f} | {math.degrees(math.atan(peer_tan(pc, BATT_YO_IN))):+.2f} | "
-                 f"{np.median(meas[ph]):+.2f} | {s.speed_mps:.3f} | {s.vertical_speed_mps:+.3f} | {s.aoa_deg:+.2f} | "
+        L.append(f"| {pc:+.0f} | {s.pitch_deg:+.2f} | "
+                 f"{math.degrees(math.atan(peer_tan(pc, BATT_YO_IN))):+.2f} | "
+                 f"{np.median(meas[ph]):+.2f} | {s.speed_mps:.3f} | {s.vertical_speed_mps:+.3f} | "
+                 f"{s.aoa_deg:+.2f} | "
                  f"{wm:+.3f} | {np.median(meas_w[ph]):+.3f} |")
-    L += ["", "(The steady model column is comet.steady_flight at the 6-DOF pitch, without compressibility, as the "
-          "6-DOF here; the measured w includes compressibility and the in-situ density.)", ""]
+    L += ["", "(The steady model column is comet.steady_flight at the 6-DOF pitch, without compressibility, "
+          "as the 6-DOF here; the measured w includes compressibility and the in-situ density.)", ""]
     # 4. roll trim
     def roll_of(y):
         s = steady_turn(v, -PUMP, BATT_YO_MM, 0.0, y)
@@ -188,8 +207,10 @@ def main() -> None:
     y_dive = brentq(lambda y: roll_of(y) - ROLL_TRIM_DEG, -3.0, 0.0, xtol=1e-4)
     L += ["## 4. Roll trim", "",
           f"- lateral CG offset that gives φ = {ROLL_TRIM_DEG}° in the steady dive: y_G = {y_dive:.3f} mm "
-          f"(static estimate −fm_z tan 10.3°/m = {-fm_z * math.tan(math.radians(10.3)) / v.total_mass * 1e3:.3f} mm)", "",
-          "| phase | rudder | K_q3 | roll deg | turn rate deg/s | sideslip deg | measured deg/s |", "|---|---|---|---|---|---|---|"]
+          "(static estimate −fm_z tan 10.3°/m = "
+          f"{-fm_z * math.tan(math.radians(10.3)) / v.total_mass * 1e3:.3f} mm)", "",
+          "| phase | rudder | K_q3 | roll deg | turn rate deg/s | sideslip deg | measured deg/s |",
+          "|---|---|---|---|---|---|---|"]
     for pc, ph in ((-PUMP, "dive"), (PUMP, "climb")):
         s = steady_turn(v, pc, BATT_YO_MM, 0.0, y_dive)
         L.append(f"| {ph} | 0 | {v.hydro['K_q3']:.0f} | {s['phi_deg']:+.2f} | {math.degrees(s['r']):+.3f} | "
@@ -200,10 +221,13 @@ def main() -> None:
     L += ["", "## 5. The rudder on the kernel (prototype)", "",
           f"Rudder: S_r = {rud['area_m2']} m², a_r = {rud['lift_slope_per_rad']:.3f} /rad (A = 3), at x = "
           f"{rud['x_m']} m, z = {rud['z_m']} m: K_Yδ = −½ρS_r a_r = {kyd:.2f} kg/m/rad, K_Nδ = x_r K_Yδ = "
-          f"{rud['x_m'] * kyd:.2f} kg/rad, K_Kδ = −z_r K_Yδ = {-rud['z_m'] * kyd:.2f} kg/rad; y_G = {y_dive:.3f} mm.", "",
-          "Four measured numbers: the spiral of 034 (δ = 0.202 rad: r = +0.912 deg/s diving, +0.275 deg/s climbing) "
+          f"{rud['x_m'] * kyd:.2f} kg/rad, K_Kδ = −z_r K_Yδ = {-rud['z_m'] * kyd:.2f} kg/rad; "
+          f"y_G = {y_dive:.3f} mm.", "",
+          "Four measured numbers: the spiral of 034 (δ = 0.202 rad: r = +0.912 deg/s diving, "
+          "+0.275 deg/s climbing) "
           "and the heading-hold fins of 154/156 (r = 0 at δ = −0.135 rad diving, +0.132 rad climbing).", "",
-          "| lateral set | K_q3 | K_MY | K_beta | phase | spiral r deg/s (meas.) | spiral roll deg | hold δ rad (meas.) | "
+          "| lateral set | K_q3 | K_MY | K_beta | phase | spiral r deg/s (meas.) | spiral roll deg | "
+          "hold δ rad (meas.) | "
           "small-δ gain r/(U²δ) |", "|---|---|---|---|---|---|---|---|---|"]
 
     def turn_numbers(kq3, kmy, kb):
@@ -229,7 +253,8 @@ def main() -> None:
             except ValueError:
                 dh = "none in ±0.35"
             L.append(f"| {label} | {kq3:.0f} | {kmy:.1f} | {kb:.0f} | {ph} | {math.degrees(sp['r']):+.3f} "
-                     f"({math.degrees(SPIRAL[ph]):+.3f}) | {sp['phi_deg']:+.2f} | {dh} ({HOLD_FIN[ph]:+.3f}) | {gain:.3f} |")
+                     f"({math.degrees(SPIRAL[ph]):+.3f}) | {sp['phi_deg']:+.2f} | {dh} "
+                     f"({HOLD_FIN[ph]:+.3f}) | {gain:.3f} |")
     rows("file (estimates)", v.hydro["K_q3"], v.hydro["K_MY"], v.hydro["K_beta"])
 
     def resid(x):
@@ -245,15 +270,20 @@ def main() -> None:
         return out
     x0 = [math.log(-v.hydro["K_q3"]), 40.0, math.log(-v.hydro["K_beta"])]
     sol = least_squares(resid, x0, x_scale=[0.3, 10.0, 0.3], max_nfev=60,
-                        bounds=([math.log(50.0), 0.0, math.log(20.0)], [math.log(3000.0), 200.0, math.log(600.0)]))
+                        bounds=([math.log(50.0), 0.0, math.log(20.0)],
+                                [math.log(3000.0), 200.0, math.log(600.0)]))
     kq3, kmy, kb = -math.exp(sol.x[0]), sol.x[1], -math.exp(sol.x[2])
     rows("fitted to the 4 numbers", kq3, kmy, kb)
     rms = math.sqrt(float(np.mean(np.square(sol.fun)))) * 0.05
     L += ["", f"Least-squares fit of (K_q3, K_MY, K_beta) to the four numbers: RMS misfit {rms:.3f} deg/s "
-          f"(residuals {', '.join(f'{0.05 * r:+.3f}' for r in sol.fun)} deg/s: spiral dive, hold dive, spiral climb, "
-          f"hold climb). Munk yaw term m_f2 − m_f1 = {v.added_mass[1] - v.added_mass[0]:.1f} kg/rad, so the fitted net "
-          f"weathercock stiffness K_MY − (m_f2 − m_f1) = {kmy - (v.added_mass[1] - v.added_mass[0]):+.1f} kg/rad. The "
-          "roll-induced, dive/climb-antisymmetric turn (±0.4 deg/s in the data, to starboard when diving port-down) is "
+          f"(residuals {', '.join(f'{0.05 * r:+.3f}' for r in sol.fun)} deg/s: spiral dive, hold dive, "
+          "spiral climb, "
+          f"hold climb). Munk yaw term m_f2 − m_f1 = {v.added_mass[1] - v.added_mass[0]:.1f} kg/rad, "
+          "so the fitted net "
+          f"weathercock stiffness K_MY − (m_f2 − m_f1) = {kmy - (v.added_mass[1] - v.added_mass[0]):+.1f} "
+          "kg/rad. The "
+          "roll-induced, dive/climb-antisymmetric turn (±0.4 deg/s in the data, to starboard when diving "
+          "port-down) is "
           "not reproduced by this lateral model; see derivation.md §5.4.", ""]
     text = "\n".join(L) + "\n"
     p = comet.write_result("derive_vehicle.md", text)

@@ -6,10 +6,10 @@ pairs it can form. Explains what results/gap_profile.md's run did with them.
 """
 from __future__ import annotations
 
+import comet
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-import comet
 from glider_sim.gap import hindcast as hc
 from glider_sim.gap.data import load_slocum
 from glider_sim.gap.segment import segment

@@ -4,9 +4,8 @@
 """
 from __future__ import annotations
 
-import numpy as np
-
 import comet
+import numpy as np
 
 CHANNELS = ("m_present_time", "m_depth", "m_pressure", "m_pitch", "m_roll", "m_heading", "m_hdg_rate",
             "m_fin", "c_fin", "m_battpos", "c_battpos", "m_ballast_pumped", "c_ballast_pumped",

@@ -21,9 +21,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 import comet
+import numpy as np
 
 TAUS = (0.0, 5.0, 10.0, 15.0, 20.0, 30.0, 45.0)
 RNG = np.random.default_rng(20190821)

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import math
 
+import comet
 import numpy as np
 from scipy.optimize import least_squares
-
-import comet
 
 P = comet.PEER
 GT_INCH = 0.0256     # glidertrim converts m_battpos with 2.56e-2 m per inch (gliderflight/glidertrim.py), not 2.54e-2
