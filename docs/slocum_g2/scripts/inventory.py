@@ -48,8 +48,10 @@ def main() -> None:
     out += ["## Yo structure", "",
             "Half-cycles are runs of one sign of m_ballast_pumped below 1 m (the yo behaviour drives the "
             "pump to its end stops); surfacings are runs shallower than 1 m lasting more than 30 s.", "",
-            "| segment | duration h | surfacings (s at the surface) | dives | climbs | turn depths m (min-max of the "
-            "dive bottoms; of the climb tops) | dive s (median) | climb s (median) | depth rate dive / climb m/s (median, steady) |",
+            "| segment | duration h | surfacings (s at the surface) | dives | climbs | "
+            "turn depths m (min-max of the "
+            "dive bottoms; of the climb tops) | dive s (median) | climb s (median) | "
+            "depth rate dive / climb m/s (median, steady) |",
             "|---|---|---|---|---|---|---|---|---|"]
     for name in comet.SEGMENTS:
         s = comet.load(name)
@@ -69,8 +71,10 @@ def main() -> None:
         wd = np.median(w[st & (ph == "dive")])
         wc = np.median(w[st & (ph == "climb")])
         out.append(f"| {name} | {(s.t[-1] - s.t[0]) / 3600:.2f} | {len(surf)} "
-                   f"({', '.join(f'{s.t[b - 1] - s.t[a]:.0f}' for a, b in surf)}) | {len(dives)} | {len(climbs)} | "
-                   f"{min(bottoms):.1f}-{max(bottoms):.1f}; {min(tops):.1f}-{max(tops):.1f} | {np.median(dd):.0f} | "
+                   f"({', '.join(f'{s.t[b - 1] - s.t[a]:.0f}' for a, b in surf)}) | {len(dives)} | "
+                   f"{len(climbs)} | "
+                   f"{min(bottoms):.1f}-{max(bottoms):.1f}; {min(tops):.1f}-{max(tops):.1f} | "
+                   f"{np.median(dd):.0f} | "
                    f"{np.median(dc):.0f} | {wd:+.3f} / {wc:+.3f} |")
     out += ["", "## In-situ density from the CTD (TEOS-10, below 1 dbar)", "",
             "| segment | min | median | max | temperature range °C |", "|---|---|---|---|---|"]

@@ -44,12 +44,14 @@ def prepare(name: str) -> dict:
     s = comet.load(name)
     t = s.t
     ph = comet.phases(s)
-    U, alpha = comet.steady_flight(s.ch["m_pitch"], s.ch["rho"], s.ch["m_ballast_pumped"], s.ch["pressure_pa"])
+    U, alpha = comet.steady_flight(s.ch["m_pitch"], s.ch["rho"], s.ch["m_ballast_pumped"],
+                                   s.ch["pressure_pa"])
     r = np.gradient(comet.heading_unwrapped(s), t)
     ok = comet.steady_mask(s) & np.isfinite(U) & np.isfinite(r)
     sgn = np.where(ph == "dive", 1.0, np.where(ph == "climb", -1.0, 0.0))
     return {"name": name, "t": t, "r": r, "ok": ok, "fin": s.ch["m_fin"], "U": np.nan_to_num(U),
-            "sgn": sgn, "roll": s.ch["m_roll"], "ph": ph, "pitch": s.ch["m_pitch"], "alpha": np.nan_to_num(alpha)}
+            "sgn": sgn, "roll": s.ch["m_roll"], "ph": ph, "pitch": s.ch["m_pitch"],
+            "alpha": np.nan_to_num(alpha)}
 
 
 def design(d: dict, tau: float, n: float = 2.0) -> np.ndarray:
@@ -127,7 +129,8 @@ def main() -> None:
          "Vg, Cd0; s = +1 dive, −1 climb). Steady rows only (comet.steady_mask).", "",
          "## Per segment", "",
          "| segment | steady rows | fin mean ± sd (rad), dive / climb | mean r (deg/s), dive / climb | "
-         "mean U (m/s), dive / climb | roll mean (deg), dive / climb | best τ (s) | k (rad/s per m²/s² per rad) ± se | "
+         "mean U (m/s), dive / climb | roll mean (deg), dive / climb | best τ (s) | "
+         "k (rad/s per m²/s² per rad) ± se | "
          "c (rad/s per m²/s²) ± se | residual RMS (deg/s) | RMS of r (deg/s) |",
          "|---|---|---|---|---|---|---|---|---|---|---|"]
     fits = {}
@@ -149,7 +152,8 @@ def main() -> None:
                 else:
                     vals.append(f"{deg(np.mean(v)):+.2f}")
             cells.append(" / ".join(vals))
-        L.append(f"| {d['name']} | {int(ok.sum())} | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} | {tau:.0f} | "
+        L.append(f"| {d['name']} | {int(ok.sum())} | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} | "
+                 f"{tau:.0f} | "
                  f"{x[0]:.3f} ± {se[0]:.3f} | {x[1]:.4f} ± {se[1]:.4f} | {deg(rms):.3f} | "
                  f"{deg(float(np.std(d['r'][ok]))):.3f} |")
     L += ["", "Residual RMS against τ (deg/s), k at each τ:", "",
@@ -162,8 +166,10 @@ def main() -> None:
           "(the trim differs from dive to dive); 'all transferred': k, τ and c from the fit segment. "
           "Skill = 1 − RMS²/var(r).", "",
           "Per sample (4.5 s rows) and on 120 s block means of steady rows of one phase.", "",
-          "| fit on | check on | RMS refit c (deg/s) | skill refit c | RMS all transferred | skill all transferred | "
-          "RMS own fit | 120 s blocks: RMS refit c (deg/s) | skill | blocks |", "|---|---|---|---|---|---|---|---|---|---|"]
+          "| fit on | check on | RMS refit c (deg/s) | skill refit c | RMS all transferred | "
+          "skill all transferred | "
+          "RMS own fit | 120 s blocks: RMS refit c (deg/s) | skill | blocks |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for src in data:
         tau, x, se, rms, _ = fits[src["name"]]
         for dst in data:
@@ -171,32 +177,39 @@ def main() -> None:
                 continue
             r1, s1, _, b1, bs1, nb = predict_rms(dst, x[0], tau, None)
             r2, s2, *_ = predict_rms(dst, x[0], tau, x[1])
-            L.append(f"| {src['name']} | {dst['name']} | {deg(r1):.3f} | {s1:.2f} | {deg(r2):.3f} | {s2:.2f} | "
+            L.append(f"| {src['name']} | {dst['name']} | {deg(r1):.3f} | {s1:.2f} | {deg(r2):.3f} | "
+                     f"{s2:.2f} | "
                      f"{deg(fits[dst['name']][3]):.3f} | {deg(b1):.3f} | {bs1:.2f} | {nb} |")
-    L += ["", "Own fit on 120 s block means:", "", "| segment | blocks | RMS of block r (deg/s) | RMS residual (deg/s) | skill |",
+    L += ["", "Own fit on 120 s block means:", "",
+          "| segment | blocks | RMS of block r (deg/s) | RMS residual (deg/s) | skill |",
           "|---|---|---|---|---|"]
     for d in data:
         tau, x, se, rms, _ = fits[d["name"]]
         bm, bp = block_means(d, design(d, tau) @ x)
         L.append(f"| {d['name']} | {len(bm)} | {deg(float(np.sqrt(np.mean(bm ** 2)))):.3f} | "
-                 f"{deg(float(np.sqrt(np.mean((bm - bp) ** 2)))):.3f} | {1 - np.mean((bm - bp) ** 2) / np.var(bm):.2f} |")
+                 f"{deg(float(np.sqrt(np.mean((bm - bp) ** 2)))):.3f} | "
+                 f"{1 - np.mean((bm - bp) ** 2) / np.var(bm):.2f} |")
     L += ["", "## The fin that holds a heading", "",
-          "With both terms ∝ U², the steady fin for r = 0 is δ_hold = −s·c/k, whatever the speed. Predicted from "
-          "each fit, against the mean m_fin of the heading-controlled segments (their mean r is within "
+          "With both terms ∝ U², the steady fin for r = 0 is δ_hold = −s·c/k, whatever the speed. "
+          "Predicted from each fit, against the mean m_fin of the heading-controlled segments "
+          "(their mean r is within "
           "0.13 deg/s of 0):", "",
           "| fit on | δ_hold dive / climb (rad) | measured 154 dive / climb | measured 156 dive / climb |",
           "|---|---|---|---|"]
     meas = {}
     for d in data[1:]:
-        meas[d["name"]] = " / ".join(f"{np.mean(d['fin'][d['ok'] & (d['ph'] == p)]):+.3f}" for p in ("dive", "climb"))
+        meas[d["name"]] = " / ".join(f"{np.mean(d['fin'][d['ok'] & (d['ph'] == p)]):+.3f}"
+                                     for p in ("dive", "climb"))
     for name, (tau, x, se, rms, _) in fits.items():
         # propagated se of c/k from the bootstrap se (independent errors assumed)
         rel = math.hypot(se[0] / x[0], se[1] / x[1])
         h = x[1] / x[0]
-        L.append(f"| {name} | {-h:+.3f} / {h:+.3f} (± {abs(h) * rel:.3f}) | {meas[data[1]['name']]} | {meas[data[2]['name']]} |")
+        L.append(f"| {name} | {-h:+.3f} / {h:+.3f} (± {abs(h) * rel:.3f}) | {meas[data[1]['name']]} | "
+                 f"{meas[data[2]['name']]} |")
     L += ["", "## Speed dependence", "",
-          "Same model with U^n instead of U² (n = 0: turn rate independent of speed, as the kernel's V²-scaled "
-          "yaw damping implies; n = 1: physical damping ∝ U r; n = 2: glidersim's FinModel). Residual RMS "
+          "Same model with U^n instead of U² (n = 0: turn rate independent of speed, as the kernel's "
+          "V²-scaled yaw damping implies; n = 1: physical damping ∝ U r; n = 2: glidersim's FinModel). "
+          "Residual RMS "
           "(deg/s) at each segment's best τ:", "", "| segment | n = 0 | n = 1 | n = 2 |", "|---|---|---|---|"]
     for d in data:
         row = []
@@ -233,12 +246,15 @@ def main() -> None:
     # the spiral of 034: turn radius
     d = data[0]
     L += ["", "## The rudder-held spiral (comet-2019-218-00-034, δ = 0.2 rad)", "",
-          "| phase | mean r (deg/s) | mean horizontal speed (m/s) | radius (m) | r/U² (rad/s per m²/s²) |", "|---|---|---|---|---|"]
+          "| phase | mean r (deg/s) | mean horizontal speed (m/s) | radius (m) | r/U² (rad/s per m²/s²) |",
+          "|---|---|---|---|---|"]
     for p in ("dive", "climb"):
         m = d["ok"] & (d["ph"] == p)
         r = float(np.mean(d["r"][m]))
-        uh = float(np.mean(d["U"][m] * np.cos(np.abs(d["pitch"][m]) + d["alpha"][m])))   # γ = |θ| + |α|
-        L.append(f"| {p} | {deg(r):.3f} | {uh:.3f} | {uh / abs(r):.1f} | {np.mean(d['r'][m] / d['U'][m] ** 2):.4f} |")
+        # γ = |θ| + |α|
+        uh = float(np.mean(d["U"][m] * np.cos(np.abs(d["pitch"][m]) + d["alpha"][m])))
+        L.append(f"| {p} | {deg(r):.3f} | {uh:.3f} | {uh / abs(r):.1f} | "
+                 f"{np.mean(d['r'][m] / d['U'][m] ** 2):.4f} |")
     text = "\n".join(L) + "\n"
     p = comet.write_result("rudder.md", text)
     print(text)
