@@ -16,7 +16,7 @@ import sys
 import time
 from contextlib import contextmanager
 
-from .member import ForecastSetup, load_base, run_member, setup_paths
+from .member import ForecastSetup, load_base, member_result, run_member, setup_paths
 
 
 @contextmanager
@@ -77,19 +77,8 @@ def collect(tasks: list, progress: bool = True) -> list[tuple[ForecastSetup, dic
         try:
             res = fut.result()
         except Exception as exc:  # the task itself died (worker lost, import error ...)
-            res = {
-                "member": member,
-                "truth": is_truth,
-                "status": "failed",
-                "end": "error",
-                "reason": f"task failed on its worker: {type(exc).__name__}: {exc}",
-                "surfacings": [],
-                "track": [],
-                "params": {},
-                "sim_s": 0.0,
-                "wall_s": 0.0,
-                "refreshes": 0,
-            }
+            res = member_result(member, is_truth, status="failed", end="error",
+                                reason=f"task failed on its worker: {type(exc).__name__}: {exc}")
         failed += res["status"] != "ok"
         out.append((setup, res))
         bar.set_postfix(failed=failed)

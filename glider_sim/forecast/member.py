@@ -174,24 +174,18 @@ def build_member(setup: ForecastSetup, member: int, truth: bool = False):
     return mission, sim_vehicle, drawn
 
 
+def member_result(member: int, truth: bool = False, **fields) -> dict:
+    """One member's result record (what a task returns), with `fields` set."""
+    return {"member": member, "truth": truth, "status": "ok", "end": "", "reason": "", "surfacings": [],
+            "track": [], "params": {}, "sim_s": 0.0, "wall_s": 0.0, "refreshes": 0, **fields}
+
+
 def run_member(setup: ForecastSetup, member: int, truth: bool = False) -> dict:
     """Fly one member; never raises for a failure of the run itself (it is reported in the result)."""
     from glider_control.runner import MissionRunner
 
     start = time.perf_counter()
-    out = {
-        "member": member,
-        "truth": truth,
-        "status": "ok",
-        "end": "",
-        "reason": "",
-        "surfacings": [],
-        "track": [],
-        "params": {},
-        "sim_s": 0.0,
-        "wall_s": 0.0,
-        "refreshes": 0,
-    }
+    out = member_result(member, truth)
     runner = None
     try:
         mission, sim_vehicle, drawn = build_member(setup, member, truth)
