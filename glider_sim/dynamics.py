@@ -98,6 +98,20 @@ PROF_RHO, PROF_TEMP, PROF_PRES, PROF_CN, PROF_CE = 0, 1, 2, 3, 4
 
 
 @njit(cache=True)
+def profile_value(prof, dz, depth, row):
+    """profile_at(prof, dz, depth)[row] without building the whole column (the kernel's inner loop)."""
+    n = prof.shape[1]
+    s = depth / dz
+    if s <= 0.0:
+        return prof[row, 0]
+    i = int(s)
+    if i >= n - 1:
+        return prof[row, n - 1]
+    f = s - i
+    return prof[row, i] * (1.0 - f) + prof[row, i + 1] * f
+
+
+@njit(cache=True)
 def seabed_at(sb_n, sb_e, sb_d, north, east):
     """Bilinear seabed depth on a (north, east) grid, clamped at the edges."""
     nn, ne = sb_n.shape[0], sb_e.shape[0]
@@ -128,9 +142,8 @@ def matvec(R, v):
 @njit(cache=True)
 def water_current(P, prof, dz, depth):
     """Current over ground (NED) at depth: environment profile plus the ocean_current effect."""
-    env = profile_at(prof, dz, depth)
-    return (env[PROF_CN] + P[Param.CUR_N] + P[Param.SHEAR_N] * depth,
-            env[PROF_CE] + P[Param.CUR_E] + P[Param.SHEAR_E] * depth)
+    return (profile_value(prof, dz, depth, PROF_CN) + P[Param.CUR_N] + P[Param.SHEAR_N] * depth,
+            profile_value(prof, dz, depth, PROF_CE) + P[Param.CUR_E] + P[Param.SHEAR_E] * depth)
 
 
 @njit(cache=True)
@@ -210,35 +223,42 @@ def external_loads(t, x, u_in, P, prof, dz):
     Returns (F, T, submerged_fraction, rho); T is about the centre of buoyancy (body origin).
     """
     phi, theta = x[3], x[4]
-    R = rotation(phi, theta, x[5])
-    k = R[2, :]                                   # R^T e3: gravity direction in the body frame
-    env = profile_at(prof, dz, max(x[2], 0.0))
-    rho, pres = env[PROF_RHO], env[PROF_PRES]
+    # R^T e3, the gravity direction in the body frame: the last row of rotation(phi, theta, psi)
+    # (Zhou 2012 Eq. 2.5), which does not depend on the heading
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    k0, k1, k2 = -st, ct * math.sin(phi), ct * math.cos(phi)
+    depth = max(x[2], 0.0)
+    rho, pres = profile_value(prof, dz, depth, PROF_RHO), profile_value(prof, dz, depth, PROF_PRES)
     g = P[Param.G]
 
     # masses and buoyancy (Zhou 2012 eqs. 2.36, 2.39: m0 g R^T e3 and sum r_i x m_i g R^T e3)
-    fm = np.empty(3)
-    fm[0] = (P[Param.FM_X] + P[Param.MP] * (P[Param.RP_X] + u_in[Input.BATTERY_X_M])
-             + P[Param.MT] * P[Param.RT_X])
-    fm[1] = (P[Param.FM_Y] + P[Param.MP] * (P[Param.RP_Y] + u_in[Input.BATTERY_Y_M])
-             + P[Param.MT] * (P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M]))
-    fm[2] = P[Param.FM_Z] + P[Param.MP] * P[Param.RP_Z] + P[Param.MT] * P[Param.RT_Z]
-    vol = displaced_volume(P, pres, env[PROF_TEMP], u_in[Input.PUMP_M3])
+    fm0 = (P[Param.FM_X] + P[Param.MP] * (P[Param.RP_X] + u_in[Input.BATTERY_X_M])
+           + P[Param.MT] * P[Param.RT_X])
+    fm1 = (P[Param.FM_Y] + P[Param.MP] * (P[Param.RP_Y] + u_in[Input.BATTERY_Y_M])
+           + P[Param.MT] * (P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M]))
+    fm2 = P[Param.FM_Z] + P[Param.MP] * P[Param.RP_Z] + P[Param.MT] * P[Param.RT_Z]
+    vol = displaced_volume(P, pres, profile_value(prof, dz, depth, PROF_TEMP), u_in[Input.PUMP_M3])
     emerged = emerged_slices(P, x[2], theta)
     emerged_share = emerged.sum()
     sub = 1.0 - emerged_share
-    F = (P[Param.MASS] - rho * vol * sub) * g * k
-    T = g * cross(fm, k)
-    rpump = np.array([P[Param.RPUMP_X], P[Param.RPUMP_Y], P[Param.RPUMP_Z]])
-    T -= rho * g * u_in[Input.PUMP_M3] * cross(rpump, k)     # the pump's displacement acts at the pump
+    fg = (P[Param.MASS] - rho * vol * sub) * g
+    F = np.empty(3)
+    F[0], F[1], F[2] = fg * k0, fg * k1, fg * k2
+    T = np.empty(3)                               # g fm × k, less the pump's displacement acting at the pump
+    pg = rho * g * u_in[Input.PUMP_M3]
+    rx, ry, rz = P[Param.RPUMP_X], P[Param.RPUMP_Y], P[Param.RPUMP_Z]
+    T[0] = g * (fm1 * k2 - fm2 * k1) - pg * (ry * k2 - rz * k1)
+    T[1] = g * (fm2 * k0 - fm0 * k2) - pg * (rz * k0 - rx * k2)
+    T[2] = g * (fm0 * k1 - fm1 * k0) - pg * (rx * k1 - ry * k0)
     if emerged_share > 0.0:
         # lost buoyancy of each emerged slice acts at that slice: restoring trim at the surface
         arm = 0.0
         for i in range(N_SLICES):
             arm += emerged[i] * (-0.5 * P[Param.HULL_L] + (i + 0.5) * P[Param.HULL_L] / N_SLICES)
         lost = rho * vol * g * arm
-        T[1] += -lost * k[2]
-        T[2] += lost * k[1]
+        T[1] += -lost * k2
+        T[2] += lost * k1
 
     # hydrodynamics in the stream frame (Zhou 2012 §2.5.3, Table 2.3; Bhatta form)
     u, v, w = x[6], x[7], x[8]
@@ -296,9 +316,11 @@ def external_loads(t, x, u_in, P, prof, dz):
     # wave-making damping while the hull pierces the surface (estimated, see vehicle YAML)
     if emerged_share > 0.0:
         ws = min(1.0, emerged_share / 0.02)
-        cn, ce = water_current(P, prof, dz, max(x[2], 0.0))
-        w_down = R[2, 0] * u + R[2, 1] * v + R[2, 2] * w
-        F -= ws * P[Param.SURF_HEAVE_DAMP] * w_down * k
+        w_down = k0 * u + k1 * v + k2 * w
+        fd = ws * P[Param.SURF_HEAVE_DAMP] * w_down
+        F[0] -= fd * k0
+        F[1] -= fd * k1
+        F[2] -= fd * k2
         T[0] -= ws * P[Param.SURF_ROT_DAMP] * p
         T[1] -= ws * P[Param.SURF_ROT_DAMP] * q
     return F, T, sub, rho
@@ -310,7 +332,9 @@ def generalized_inertia(u_in, P):
     rp = np.array([P[Param.RP_X] + u_in[Input.BATTERY_X_M], P[Param.RP_Y] + u_in[Input.BATTERY_Y_M],
                    P[Param.RP_Z]])
     rt = np.array([P[Param.RT_X], P[Param.RT_Y] + u_in[Input.ROLL_MASS_Y_M], P[Param.RT_Z]])
-    fm = np.array([P[Param.FM_X], P[Param.FM_Y], P[Param.FM_Z]]) + P[Param.MP] * rp + P[Param.MT] * rt
+    fm = np.empty(3)
+    for a in range(3):
+        fm[a] = P[Param.FM_X + a] + P[Param.MP] * rp[a] + P[Param.MT] * rt[a]
     I6 = np.zeros((6, 6))
     I6[0, 0] = P[Param.MASS] + P[Param.MF1]
     I6[1, 1] = P[Param.MASS] + P[Param.MF2]
@@ -378,10 +402,16 @@ def rhs(t, x, u_in, P, prof, dz):
 @njit(cache=True)
 def rhs_split(t, x, u_in, P, prof, dz, B, y_ref):
     """dx/dt less the stiff linear damping B·([v; ω] − y_ref), which advance() treats implicitly."""
+    return _rhs_split(t, x, u_in, P, prof, dz, B, y_ref, generalized_inertia(u_in, P)[0])
+
+
+@njit(cache=True)
+def _rhs_split(t, x, u_in, P, prof, dz, B, y_ref, I6):
+    """rhs_split with the generalized inertia I6 given (it depends on the inputs only: advance() builds it
+    once per call)."""
     dx = np.empty(12)
     vel = x[6:9]
     om = x[9:12]
-    I6, fm = generalized_inertia(u_in, P)
     Pm = np.empty(3)
     Lm = np.empty(3)
     for a in range(3):
@@ -390,9 +420,12 @@ def rhs_split(t, x, u_in, P, prof, dz, B, y_ref):
         Lm[a] = I6[3 + a, 0] * vel[0] + I6[3 + a, 1] * vel[1] + I6[3 + a, 2] * vel[2] + \
             I6[3 + a, 3] * om[0] + I6[3 + a, 4] * om[1] + I6[3 + a, 5] * om[2]
     F, T, sub, rho = external_loads(t, x, u_in, P, prof, dz)
-    dP = cross(Pm, om) + F                        # eq. 2.36
-    dL = cross(Lm, om) + cross(Pm, vel) + T       # eq. 2.39 (P x v carries the Munk moment)
-    force = np.concatenate((dP, dL))
+    force = np.empty(6)
+    for a in range(3):
+        b, c = (a + 1) % 3, (a + 2) % 3
+        force[a] = (Pm[b] * om[c] - Pm[c] * om[b]) + F[a]                       # eq. 2.36: P × ω + F
+        force[3 + a] = ((Lm[b] * om[c] - Lm[c] * om[b]) + (Pm[b] * vel[c] - Pm[c] * vel[b])) + T[a]
+        # eq. 2.39: L × ω + P × v + T (P × v carries the Munk moment)
     for a in range(6):
         for b in range(6):
             force[a] -= B[a, b] * (x[6 + b] - y_ref[b])
@@ -463,7 +496,11 @@ def stiff_damping(x, P):
 def implicit_correction(x, y0, u_in, P, B, h):
     """y1 = y0 + (I − hA)⁻¹ (y_pred − y0), A = I6⁻¹B: L-stable filtering of the stiff damping
     (amplification 1/(1 − hλ)); an equilibrium of the full model stays exactly in place."""
-    I6, fm = generalized_inertia(u_in, P)
+    _implicit_correction(x, y0, B, h, generalized_inertia(u_in, P)[0])
+
+
+@njit(cache=True)
+def _implicit_correction(x, y0, B, h, I6):
     dy = x[6:12] - y0
     b = np.zeros(6)
     for a in range(6):
@@ -479,7 +516,11 @@ def stable_substep(x, u_in, P, horizon=0.1):
     heave and pitch springs ω² = ρ g D L/(m + m_f3), ρ g D L³/12/J_yy. RK4 is stable for |λh| <~ 2.8;
     returns 2/λ_max. `horizon`: the substep about to be taken, over which the surface crossing is
     looked ahead."""
-    I6, fm = generalized_inertia(u_in, P)
+    return _stable_substep(x, P, horizon, generalized_inertia(u_in, P)[0])
+
+
+@njit(cache=True)
+def _stable_substep(x, P, horizon, I6):
     V = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])
     lam = (2.0 * P[Param.KD0] + abs(P[Param.KD])) * V / I6[0, 0]
     lam = max(lam, abs(P[Param.KBETA]) * V / I6[1, 1])
@@ -526,6 +567,8 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
     nsub = max(1, int(math.ceil(dt / h_max - 1e-9)))
     h_nom = dt / nsub
     done = 0.0
+    I6 = generalized_inertia(u_in, P)[0]         # the inputs are held over dt
+    xs = np.empty(12)                             # RK4 stage state
     while dt - done > 1e-9 * dt:
         left = dt - done
         h = min(h_nom, left)
@@ -533,20 +576,27 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             h = left                                # last substep closes the interval exactly
         tt = t + done
         if mode == FREE:
-            hs = stable_substep(x, u_in, P, h)
+            hs = _stable_substep(x, P, h, I6)
             if hs < h:
                 h = left / math.ceil(left / hs)     # equal stable substeps over what is left
             # RK4 on the model less its stiff damping (frozen at the step start), then an implicit
             # correction of the velocity increment for that damping
             B = stiff_damping(x, P)
             y0 = x[6:12].copy()
-            k1 = rhs_split(tt, x, u_in, P, prof, dz, B, y0)
-            k2 = rhs_split(tt + 0.5 * h, x + 0.5 * h * k1, u_in, P, prof, dz, B, y0)
-            k3 = rhs_split(tt + 0.5 * h, x + 0.5 * h * k2, u_in, P, prof, dz, B, y0)
-            k4 = rhs_split(tt + h, x + h * k3, u_in, P, prof, dz, B, y0)
+            k1 = _rhs_split(tt, x, u_in, P, prof, dz, B, y0, I6)
+            for i in range(12):
+                xs[i] = x[i] + 0.5 * h * k1[i]
+            k2 = _rhs_split(tt + 0.5 * h, xs, u_in, P, prof, dz, B, y0, I6)
+            for i in range(12):
+                xs[i] = x[i] + 0.5 * h * k2[i]
+            k3 = _rhs_split(tt + 0.5 * h, xs, u_in, P, prof, dz, B, y0, I6)
+            for i in range(12):
+                xs[i] = x[i] + h * k3[i]
+            k4 = _rhs_split(tt + h, xs, u_in, P, prof, dz, B, y0, I6)
             vz = k1[2]
-            x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            implicit_correction(x, y0, u_in, P, B, h)
+            for i in range(12):
+                x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            _implicit_correction(x, y0, B, h, I6)
             seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
             low = lowest_point_depth(x, P)
             if low >= seabed and k4[2] < 0.0:

@@ -240,15 +240,21 @@ def load_slocum(pattern: str, cache_dir: str | Path | None = None, logging: dict
     have = set(dbd.parameterNames.get("eng", [])) | set(dbd.parameterNames.get("sci", []))
     mapping = dict(SLOCUM_LOGGING, **(logging or {}))
     pump = mapping.pop("pump_cc", None)
+    pumps = [pump] if pump else [(n, 1.0, 0.0) for n in SLOCUM_PUMP]
+    # every channel in one read: dbdreader passes over each file once per call, not once per channel
+    wanted = [n for n in dict.fromkeys([c[0] for c in mapping.values()] + [c[0] for c in pumps]
+                                        + list(SLOCUM_CURRENT)) if n in have]
+    got = dbd.get(*wanted) if wanted else []
+    got = dict(zip(wanted, [got] if len(wanted) == 1 else got))     # one name: get returns (t, v) alone
     streams = {}
     for col, (name, scale, offset) in mapping.items():
         if name in have:
-            t, v = dbd.get(name)
+            t, v = got[name]
             v = scale * (np.asarray(v, float) - offset)
             streams[col] = (np.asarray(t, float), wrap_360(v) if col == "heading_deg" else v)
-    for name, scale, offset in ([pump] if pump else [(n, 1.0, 0.0) for n in SLOCUM_PUMP]):
+    for name, scale, offset in pumps:
         if name in have:
-            t, v = dbd.get(name)
+            t, v = got[name]
             if np.any(np.isfinite(v)) and len(v) > 1:
                 streams["pump_cc"] = (np.asarray(t, float), scale * (np.asarray(v, float) - offset))
                 break
@@ -271,7 +277,7 @@ def load_slocum(pattern: str, cache_dir: str | Path | None = None, logging: dict
         streams["density_kgm3"] = (t, gsw.rho(sa, ct, p_dbar))
     meta = {"source": "slocum", "files": ", ".join(Path(f).name for f in files), "cache_dir": cache}
     m = align(streams, fixes, meta, pattern)
-    m.logged = {n: tuple(np.asarray(a, float) for a in dbd.get(n)) for n in SLOCUM_CURRENT if n in have}
+    m.logged = {n: tuple(np.asarray(a, float) for a in got[n]) for n in SLOCUM_CURRENT if n in have}
     dbd.close()
     return m
 

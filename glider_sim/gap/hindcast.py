@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from scipy.integrate import cumulative_trapezoid
 from scipy.optimize.elementwise import find_root
 from scipy.stats import median_abs_deviation
@@ -188,17 +188,40 @@ def _flight_outputs(x, mode, out_row):
     out_row[O_ZDOT] = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep, h_surf,
                  surf_zone, out):
-    """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths)."""
+    """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths).
+    A chain (a window and the ones that continue it) runs in order; chains are independent, so they
+    run in parallel (numba prange): a fit run's windows are all unchained."""
+    nw = starts.shape[0]
+    first = np.zeros(nw + 1, np.int64)          # row offset of each window
+    first[1:] = np.cumsum(lengths)
+    heads = np.empty(nw + 1, np.int64)         # first window of each chain, then nw
+    n = 0
+    for w in range(nw):
+        if w == 0 or not chain[w]:
+            heads[n] = w
+            n += 1
+    heads[n] = nw
+    ok = np.ones(n, np.bool_)
+    for g in prange(n):
+        ok[g] = _run_chain(heads[g], heads[g + 1], x_init, chain, starts, lengths, first, t, U, P, prof,
+                           dz, sb_n, sb_e, sb_d, h_deep, h_surf, surf_zone, out)
+    return ok.all()
+
+
+@njit(cache=True)
+def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep,
+               h_surf, surf_zone, out):
+    """Windows w0..w1-1 in order, each continuing the previous one's state where chained."""
     x = np.zeros(12)
     info = np.zeros(dyn.NINFO)
     mode = dyn.FREE
-    r = 0
     ok = True
-    for w in range(starts.shape[0]):
+    for w in range(w0, w1):
         i0 = starts[w]
+        r = first[w]
         if chain[w] and np.all(np.isfinite(x)) and abs(x[3]) <= 2.1 and abs(x[4]) <= 1.5:
             x[2] = x_init[w, 2]
             x[5] = x_init[w, 5]
@@ -221,9 +244,7 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
                     or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
                 # diverged, tumbling (|roll| > 120°, |pitch| > 86°, rates > 2 rad/s) or faster than 3 m/s:
                 # give up on this window
-                for kk in range(k + 1, lengths[w]):
-                    out[r + kk - k - 1, :] = np.nan
-                r += lengths[w] - k - 1
+                out[r:first[w + 1], :] = np.nan
                 ok = False
                 break
     return ok

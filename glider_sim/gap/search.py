@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -85,8 +85,13 @@ def progress(iterable, desc: str, total: int | None = None, enabled: bool = True
 
 # ---- the objective ------------------------------------------------------------------------------
 
+FIT_CACHE = 256                # fit runs kept (by their dynamic parameters), about 0.1-1 MB each
+FULL_CACHE = 4                 # full runs kept (by the whole spec)
+
+
 class Evaluator:
-    """Residuals for a given effects mapping, with the fit runs cached by their dynamic parameters."""
+    """Residuals for a given effects mapping, with the runs cached: fit runs by their dynamic parameters,
+    full runs by the whole spec (a run depends on nothing else, so a cached one is the same run)."""
 
     def __init__(self, ctx: hc.Context, calibration: dict | None = None, fit_budget_s: float = FIT_BUDGET_S):
         self.ctx = ctx
@@ -94,6 +99,7 @@ class Evaluator:
         self.fit_budget_s = fit_budget_s
         self.smooth_wingtip = False
         self._cache: dict = {}
+        self._full: dict = {}
         self.reference(())
 
     def spec(self, effects: dict) -> hc.ModelSpec:
@@ -107,7 +113,7 @@ class Evaluator:
         effects = dict(effects)
         ctx = self.ctx
         spec = self.spec(effects)
-        self.full = hc.simulate(ctx, spec, ctx.windows)
+        self.full = self.full_run(spec)
         self.basis = hc.position_basis(ctx, self.full)
         w = ctx.windows
         finite = [bool(np.all(np.isfinite(self.full.out[sl]))) for sl in self.full.window_slices()]
@@ -126,6 +132,15 @@ class Evaluator:
         self.fit_init = np.array([self._full_state(r0[i]) for i in chosen]) if chosen else np.zeros((0, 12))
         self._cache.clear()
 
+    def full_run(self, spec: hc.ModelSpec) -> hc.Run:
+        """The full (chained) run of `spec`, simulated once per distinct spec."""
+        key = (spec.P.tobytes(),) + tuple(getattr(spec, f.name) for f in fields(spec) if f.name != "P")
+        run = self._full.get(key)
+        if run is None:
+            run = hc.simulate(self.ctx, spec, self.ctx.windows)
+            _store(self._full, key, run, FULL_CACHE)
+        return run
+
     def _full_state(self, r: int, row: int | None = None) -> np.ndarray:
         o = self.full.out[r]
         if not np.all(np.isfinite(o)):          # the reference diverged here: start from the measurement
@@ -138,15 +153,13 @@ class Evaluator:
     def residuals(self, effects: dict, full: bool = False) -> hc.Residuals:
         spec = self.spec(effects)
         if full:
-            run = self.last_full_run = hc.simulate(self.ctx, spec, self.ctx.windows)
+            run = self.last_full_run = self.full_run(spec)
             return hc.residuals(self.ctx, run, spec, 0.0, hc.position_basis(self.ctx, run))
         key = spec.dynamic_key
         run = self._cache.get(key)
         if run is None:
             run = hc.simulate(self.ctx, spec, self.fit_windows, self.fit_init)
-            if len(self._cache) > 64:
-                self._cache.clear()
-            self._cache[key] = run
+            _store(self._cache, key, run, FIT_CACHE)
         res = hc.residuals(self.ctx, run, spec, hc.BURN_IN_S, self.basis)
         v, rows, model, off = self._surface
         if v is not None and len(v):
@@ -155,6 +168,13 @@ class Evaluator:
             res.values["surface_depth"], res.model["surface_depth"] = v + d, model + d
             res.rows["surface_depth"] = rows
         return res
+
+
+def _store(cache: dict, key, value, size: int) -> None:
+    """cache[key] = value, dropping the oldest entries beyond `size`."""
+    cache[key] = value
+    while len(cache) > size:
+        del cache[next(iter(cache))]
 
 
 def high_frequency_rms(ctx: hc.Context, res: hc.Residuals) -> dict:
