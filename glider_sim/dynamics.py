@@ -429,6 +429,30 @@ def _set_rest(x, P, prof, dz, seabed):
 
 
 @njit(cache=True)
+def net_weight_in_water(t, x, u_in, P, prof, dz):
+    """Net downward static load (N, earth frame) at the attitude of x, with the hull still in the water
+    (no hydrodynamic load): > 0 presses the hull on the bottom, <= 0 lifts it off (as in advance's
+    resting branch)."""
+    still = x.copy()
+    still[6:12] = 0.0
+    F = external_loads(t, still, u_in, P, prof, dz)[0]
+    R = rotation(x[3], x[4], x[5])
+    return R[2, 0] * F[0] + R[2, 1] * F[1] + R[2, 2] * F[2]
+
+
+@njit(cache=True)
+def pivot_on_seabed(x, P, penetration):
+    """Unilateral bottom contact of a hull that is not landing: lift it out of the bottom and remove
+    the downward part of its velocity (an inelastic normal impact; the tangential motion is kept)."""
+    x[2] -= penetration
+    R = rotation(x[3], x[4], x[5])
+    down = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
+    if down > 0.0:
+        for a in range(3):
+            x[6 + a] -= down * R[2, a]
+
+
+@njit(cache=True)
 def lowest_point_depth(x, P):
     """Depth of the lowest point of a cylindrical hull of length L and diameter D."""
     return (x[2] + 0.5 * P[Param.HULL_L] * abs(math.sin(x[4]))
@@ -549,8 +573,9 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
             implicit_correction(x, y0, u_in, P, B, h)
             seabed = seabed_at(sb_n, sb_e, sb_d, x[0], x[1])
             low = lowest_point_depth(x, P)
-            if low >= seabed and k4[2] < 0.0:
-                x[2] -= low - seabed                # rising but pivoting on an end: no penetration
+            if low >= seabed and (k4[2] < 0.0 or net_weight_in_water(tt + h, x, u_in, P, prof, dz) <= 0.0):
+                # rising, or buoyant (the lift-off pivot on the tail): no penetration, no landing
+                pivot_on_seabed(x, P, low - seabed)
             elif low >= seabed:
                 info[INFO_TOUCHDOWNS] += 1.0
                 info[INFO_TD_VZ] = vz

@@ -250,3 +250,29 @@ def test_integrator_keeps_a_steady_spiral_exactly(tsukuyomi):
     sim.step(1.0)
     assert np.max(np.abs(sim.x[6:12] - x0[6:12])) < 1e-12
     assert abs(sim.x[3] - x0[3]) < 1e-12 and abs(sim.x[4] - x0[4]) < 1e-12
+
+
+def test_buoyant_nose_up_tsukuyomi_lifts_off_at_once_and_does_not_re_land(tsukuyomi):
+    """The virtual mooring's ascent from the seabed (Nakamura 2013 §I): battery at -12 mm (nose up),
+    then a small net lift. The hull pivots on its tail as it rotates nose up; a buoyant hull touching
+    the bottom is not a landing (dynamics.pivot_on_seabed). Before, each tail contact re-landed it level
+    and at rest, and it stayed on the bottom until the pump had reached ~+270 cc (1500 s)."""
+    env = seabed_env(3000.0, 1025.0, east_current=0.15)
+    sim = Simulator(tsukuyomi, env)
+    sim.reset(depth_m=2990.0, actuators={"pump": -300.0, "battery": 0.0})
+    while not sim.on_seabed and sim.t < 3000.0:
+        sim.step(1.0)
+    assert sim.on_seabed and sim.info[dyn.INFO_TOUCHDOWNS] == 1.0
+    sim.command("battery", -12.0)
+    sim.run(600.0)
+    assert sim.on_seabed                                 # heavy: the battery move alone does not lift it
+    sim.command("pump", 50.0)                            # +50 cc: 0.5 N of net lift (ρ g ΔV)
+    depth = []
+    while sim.actuators["pump"].actual < 50.0 - 1e-9:
+        sim.step(1.0)
+        depth.append(sim.x[2])
+    assert not sim.on_seabed                             # off the bottom by the time the pump is at +50 cc
+    assert sim.info[dyn.INFO_TOUCHDOWNS] == 1.0          # the landing only: no re-landing on the tail
+    z0 = sim.x[2]
+    sim.run(600.0)
+    assert sim.x[2] < z0 - 5.0 and not sim.on_seabed     # and climbing

@@ -128,9 +128,10 @@ def _filled(v: np.ndarray, default: float = 0.0) -> np.ndarray:
 
 
 def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
-    """u_in per row interval (mean of its two ends): true pump m³ and battery m (reported + effect
-    offsets), lateral battery / roll mass m, true wingtip and rudder rad. Missed wingtip steps: each executed
-    step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀) (glider_sim.actuators.WingtipStepper)."""
+    """u_in at each row: true pump m³ and battery m (reported + effect offsets), lateral battery / roll
+    mass m, true wingtip and rudder rad (the kernel loop interpolates between rows, _run_windows).
+    Missed wingtip steps: each executed step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀)
+    (glider_sim.actuators.WingtipStepper)."""
     pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
     roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
     rudder = _filled(m.col("rudder_deg"))
@@ -145,7 +146,6 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
         battery_y_mm=roll_mass if lateral_battery else 0.0,
         roll_mass_mm=0.0 if lateral_battery else roll_mass,
         wingtip_deg=wing, rudder_deg=rudder)))
-    U[:-1] = 0.5 * (U[:-1] + U[1:])
     return U
 
 
@@ -215,7 +215,13 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
             dt = t[i + 1] - t[i]
             slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation lightly damped
             h = h_surf if (x[2] < surf_zone or slow) else h_deep
-            mode = dyn.advance(x, mode, t[i], dt, h, U[i], P, prof, dz, sb_n, sb_e, sb_d, info)
+            # the actuators move between the logged rows: first-order hold, each substep driven by the
+            # input interpolated at its midpoint
+            nsub = max(1, int(math.ceil(dt / h - 1e-9)))
+            for j in range(nsub):
+                u = U[i] + ((j + 0.5) / nsub) * (U[i + 1] - U[i])
+                mode = dyn.advance(x, mode, t[i] + j * dt / nsub, dt / nsub, h, u, P, prof, dz,
+                                   sb_n, sb_e, sb_d, info)
             if (not np.all(np.isfinite(x)) or abs(x[3]) > 2.1 or abs(x[4]) > 1.5
                     or x[6] * x[6] + x[7] * x[7] + x[8] * x[8] > 9.0
                     or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
@@ -506,11 +512,18 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
     m = ctx.m
     parts = {c: ([], [], [], []) for c in ("depth", "pitch", "roll", "heading", "speed", "surface_depth")}
 
-    def add(channel, ok, residual, model, rows, window, centre=False):
-        """Keep the rows `ok` of a window's residual (less its mean if `centre`: an arbitrary start)."""
+    def add(channel, ok, residual, model, rows, window, centre=False, angle=False):
+        """Keep the rows `ok` of a window's residual; if `centre` (a change since an arbitrary start), less
+        the mean of each unbroken run of kept rows: what an unsettled stretch between two runs (an actuator
+        move faster than the logging resolves) did to the integral does not carry over."""
         r = residual[ok]
         values, row_list, models, windows = parts[channel]
-        values.append(r - (np.mean(r) if centre and len(r) else 0.0))
+        if angle and len(r):
+            r = np.degrees(np.unwrap(np.radians(r)))   # a turn error through ±180° is not a 360° jump
+        if centre and len(r):
+            run = np.concatenate([[0], np.cumsum(np.diff(rows[ok]) > 1)])
+            r = r - (np.bincount(run, r) / np.bincount(run))[run]
+        values.append(r)
         row_list.append(rows[ok])
         models.append(model[ok])
         windows.append(np.full(int(ok.sum()), window))
@@ -547,7 +560,8 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
             dh = wrap_180(hm - hm[0])
             ok = np.isfinite(dh) & steady
             ok[0] = False
-            add("heading", ok, wrap_180(h_model - dh), wrap_360(hm[0] + h_model), rows, w, centre=True)
+            add("heading", ok, wrap_180(h_model - dh), wrap_360(hm[0] + h_model), rows, w, centre=True,
+                angle=True)
         sp = m.col("speed_mps")[rows]
         ok = np.isfinite(sp) & steady
         if ok.any():
