@@ -1,0 +1,110 @@
+"""Closed-loop validation of the model-gap workflow: the default virtual mooring (Tsukuyomi, 2 cycles,
+3000 m, 0.15 m/s east current carried by the environment) flown by glider_control with the controller
+in the loop, the sensor readings logged every 1, 4 or 10 s as `glider-sim mission --table` writes them
+(plus every GPS fix), with realistic sensor noise (glider_sim.gap.synthetic.SENSOR_NOISE) and one effect
+hidden in the simulated vehicle (or none). `glider-sim gap` then sees the plain vehicle.
+
+Counted per run: detected = the hidden effect is named; the carried current is named; a false
+positive = anything else named; gap shrink as the workflow reports it.
+
+The hindcast changes behind these numbers (first-order hold of the logged actuators, per-run
+centring of the integrated channels) and the seabed lift-off fix were made looking at seed 0 of the
+clean case only; seeds 1.. are held out. The workflow's thresholds (IC_THRESHOLD, EXPLAIN_MIN,
+DETECT_SIGMA, RESOLUTION) were set on Slocum yos in earlier work and are not changed here.
+
+    PYTHONPATH=. python docs/gap_validation/closed_loop_study.py [--seeds 0,1,2] [--periods 10,4,1]
+writes docs/gap_validation/closed_loop.json and prints the table for the README.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from glider_control.config import load_mission  # noqa: E402
+from glider_control.runner import MissionRunner  # noqa: E402
+from glider_sim.gap.synthetic import TRUTH_ONLY, noisy_vehicle  # noqa: E402
+from glider_sim.gap.workflow import run_gap  # noqa: E402
+from glider_sim.measured import write_table  # noqa: E402
+from glider_sim.vehicle import config_path  # noqa: E402
+
+MISSION = "missions/virtual_mooring.yaml"
+CARRIED = "ocean_current"            # in the mission's environment: the data really carry it
+# hidden effects, each at a size a glider pilot would care about
+HIDDEN = {
+    "clean": {},
+    "hull_compressibility": {"hull_compressibility": {"epsilon_per_pa": 2.0e-11}},   # 0.6 L at 3000 m
+    "pitch_sensor_bias": {"pitch_sensor_bias": {"deg": 1.0}},
+    "compass_bias": {"compass_bias": {"deg": 5.0}},
+    "pump_volume_bias": {"pump_volume_bias": {"cc": 30.0}},
+}
+TUNING_SEEDS = (0,)
+
+
+def one(case: str, period: float, seed: int, workdir: Path) -> dict:
+    mission = load_mission(config_path(MISSION))
+    mission.scenario.seed = seed
+    truth = noisy_vehicle(mission.scenario.vehicle, HIDDEN[case])
+    runner = MissionRunner(mission, table_period_s=period, vehicle=truth).run()
+    csv = workdir / f"{case}_{period:g}_{seed}.csv"
+    readings = [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in runner.table]
+    write_table(csv, readings, {"vehicle": mission.scenario.vehicle.name, "mission": MISSION})
+    start = time.perf_counter()
+    result = run_gap(csv, mission.scenario.vehicle)
+    named = [n["name"] for n in result["named_effects"]]
+    current = next((n["params"] for n in result["named_effects"] if n["name"] == CARRIED), None)
+    hidden = set(HIDDEN[case])
+    return {"case": case, "period_s": period, "seed": seed, "held_out": seed not in TUNING_SEEDS,
+            "named": named, "detected": hidden <= set(named) if hidden else None,
+            "current_named": CARRIED in named,
+            "current_east_mps": current["east_mps"] if current else None,
+            "false_positives": [n for n in named if n not in hidden | {CARRIED}],
+            "gap_shrink": result["gap_shrink"], "verdict": result["verdict"],
+            "rmse_before": result["rmse_before"], "rmse_after": result["rmse_after"],
+            "gap_seconds": time.perf_counter() - start}
+
+
+def table(rows: list[dict]) -> str:
+    out = ["| logging | case | held-out runs | detected | current named | false positives | "
+           "gap shrink (median, min) |", "|---|---|---|---|---|---|---|"]
+    for period in sorted({r["period_s"] for r in rows}, reverse=True):
+        for case in HIDDEN:
+            rs = [r for r in rows if r["period_s"] == period and r["case"] == case and r["held_out"]]
+            if not rs:
+                continue
+            det = "–" if case == "clean" else f"{sum(r['detected'] for r in rs)}/{len(rs)}"
+            fp = sum(bool(r["false_positives"]) for r in rs)
+            shrink = sorted(r["gap_shrink"] for r in rs)
+            out.append(f"| {period:g} s | {case} | {len(rs)} | {det} | {sum(r['current_named'] for r in rs)}"
+                       f"/{len(rs)} | {fp}/{len(rs)} | {shrink[len(shrink) // 2]:.2f}, {shrink[0]:.2f} |")
+    return "\n".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--periods", default="10,4,1")
+    ap.add_argument("--cases", default=",".join(HIDDEN))
+    ap.add_argument("--out", default=str(Path(__file__).with_name("closed_loop.json")))
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for period in (float(p) for p in args.periods.split(",")):
+            for case in args.cases.split(","):
+                for seed in (int(s) for s in args.seeds.split(",")):
+                    r = one(case, period, seed, Path(tmp))
+                    rows.append(r)
+                    print(f"{period:g} s {case} seed {seed}: named {r['named']} shrink {r['gap_shrink']:.2f}",
+                          file=sys.stderr, flush=True)
+                    Path(args.out).write_text(json.dumps(rows, indent=1, default=float))
+    print(table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

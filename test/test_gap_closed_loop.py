@@ -1,0 +1,43 @@
+"""The model-gap workflow on closed-loop mission data: the default virtual mooring (Tsukuyomi, 2 cycles to
+a 3000 m seabed) flown by glider_control with the controller in the loop, logged as `glider-sim mission
+--table` writes it (a row every 1, 4 or 10 s plus every GPS fix), with realistic sensor noise. Nothing
+is hidden in the vehicle; the environment carries a uniform 0.15 m/s east current, the one effect the
+data really hold."""
+import pytest
+
+from glider_control.config import load_mission
+from glider_control.runner import MissionRunner
+from glider_sim.gap.synthetic import TRUTH_ONLY, noisy_vehicle
+from glider_sim.gap.workflow import run_gap
+from glider_sim.measured import write_table
+from glider_sim.vehicle import config_path
+
+CURRENT_EAST_MPS = 0.15            # config/missions/virtual_mooring.yaml
+
+
+@pytest.fixture(scope="module")
+def mooring_table():
+    """One engine run logged every second; the 4 s and 10 s logs are its rows at those times plus
+    every GPS fix (the sensors are sampled at every step whatever the log interval)."""
+    mission = load_mission(config_path("missions/virtual_mooring.yaml"))
+    assert mission.scenario.environment.current_ned(1500.0) == pytest.approx((0.0, CURRENT_EAST_MPS, 0.0))
+    truth = noisy_vehicle(mission.scenario.vehicle, {})          # realistic sensor noise, nothing hidden
+    runner = MissionRunner(mission, table_period_s=1.0, vehicle=truth).run()
+    return mission, runner.table
+
+
+@pytest.mark.parametrize("period_s", [10.0, 4.0, 1.0])
+def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_table, period_s, tmp_path):
+    mission, table = mooring_table
+    rows = [{k: v for k, v in r.items() if k not in TRUTH_ONLY} for r in table       # what a glider logs
+            if "lat_deg" in r or abs(r["time_s"] / period_s - round(r["time_s"] / period_s)) < 1e-6]
+    csv = tmp_path / "mooring.csv"
+    write_table(csv, rows, {"vehicle": "tsukuyomi", "mission": "virtual_mooring.yaml"})
+    result = run_gap(csv, mission.scenario.vehicle)
+    assert [n["name"] for n in result["named_effects"]] == ["ocean_current"], result["verdict"]
+    assert result["verdict"] == "named ocean_current"            # no unexplained channel left
+    current = result["named_effects"][0]["params"]
+    # two dives of ~9 h between fixes 5 m apart: the dead reckoning resolves the current to mm/s
+    assert current["east_mps"] == pytest.approx(CURRENT_EAST_MPS, abs=0.005)
+    assert abs(current["north_mps"]) < 0.005
+    assert result["rmse_before"]["position"] > 100.0 > 10.0 > result["rmse_after"]["position"]
