@@ -143,6 +143,8 @@ def search_library(ev: Evaluator, search: Search, obs: dict, floors: dict,
         found.log.append([{k: (v if k != "fit" else {"params": v.params[t["name"]], "nfev": v.nfev})
                            for k, v in t.items()} for t in trials])
         good = sorted([t for t in trials if t["passes"]], key=lambda t: t["delta_ic"])
+        if not good:        # nothing explains the flight gap: the flight channels have priority, not a veto
+            good = sorted([t for t in trials if t["passes_any_channel"]], key=lambda t: t["delta_ic"])
         if not good:
             break
         best = good[0]
@@ -181,13 +183,15 @@ def search_round(search: Search, effects: dict, cur, gaps: list, todo: list, flo
         fit = search.fit(effects, [CANDIDATE[t["name"]]], weights=w)
         if fit.ok:
             trials.append(judge(search, CANDIDATE[t["name"]], fit, *context))
-    return trials + [dict(t, passes=False, screened_out=True) for t in screened if t not in keep]
+    return trials + [dict(t, passes=False, passes_any_channel=False, screened_out=True)
+                     for t in screened if t not in keep]
 
 
 def judge(search: Search, cand, fit, cur_rss: dict, cur_excess: dict, gaps: list, floors: dict) -> dict:
     """The three tests of a fitted candidate: ΔIC < −IC_THRESHOLD, at least EXPLAIN_MIN of the excess on a
-    gap channel explained (the flight channels first: dead reckoning depends on the flight model), and
-    a Wald statistic of its magnitudes of at least DETECT_SIGMA."""
+    gap channel explained (the flight channels first: dead reckoning depends on the flight model; a
+    candidate that explains only the position passes_any_channel, named when no candidate explains a
+    flight gap), and a Wald statistic of its magnitudes of at least DETECT_SIGMA."""
     d_ic = sum(search.n_eff[c] * math.log(max(fit.rss[c], 1e-300) / max(cur_rss[c], 1e-300))
                for c in search.channels) + len(cand.params) * math.log(sum(search.n_eff.values()))
     new_excess = {c: max(fit.rss[c] / search.n_rows[c] - floors[c] ** 2, 0.0) for c in search.channels}
@@ -196,9 +200,11 @@ def judge(search: Search, cand, fit, cur_rss: dict, cur_excess: dict, gaps: list
     z = math.sqrt(sum((p[k] / se[k]) ** 2 if se[k] > 0 else math.inf for k in cand.magnitudes))
     flight_gaps = [c for c in gaps if c != "position"]
     target = [c for c in explained if c in flight_gaps] if flight_gaps else list(explained)
-    passes = (d_ic < -IC_THRESHOLD and max((explained[c] for c in target), default=0.0) >= EXPLAIN_MIN
-              and z >= DETECT_SIGMA)
-    return {"name": cand.name, "fit": fit, "delta_ic": d_ic, "explained": explained, "z": z, "passes": passes}
+    strong = d_ic < -IC_THRESHOLD and z >= DETECT_SIGMA
+    passes = strong and max((explained[c] for c in target), default=0.0) >= EXPLAIN_MIN
+    passes_any = strong and max(explained.values(), default=0.0) >= EXPLAIN_MIN
+    return {"name": cand.name, "fit": fit, "delta_ic": d_ic, "explained": explained, "z": z, "passes": passes,
+            "passes_any_channel": passes_any}
 
 
 def equivalent_alternatives(search: Search, cur, trials: list, best: dict) -> list:
