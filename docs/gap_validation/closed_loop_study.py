@@ -4,8 +4,9 @@ in the loop, the sensor readings logged every 1, 4 or 10 s as `glider-sim missio
 (plus every GPS fix), with realistic sensor noise (glider_sim.gap.synthetic.SENSOR_NOISE) and one effect
 hidden in the simulated vehicle (or none). `glider-sim gap` then sees the plain vehicle.
 
-Counted per run: detected = the hidden effect is named; the carried current is named; a false
-positive = anything else named; gap shrink as the workflow reports it.
+Counted per run: detected = the hidden effect is named; ambiguous = it is reported in an ambiguous
+pair (fitted, but not separable from an equivalent effect on this data); the carried current is named;
+a false positive = anything else named; gap shrink as the workflow reports it.
 
 The hindcast changes behind these numbers (first-order hold of the logged actuators, per-run
 centring of the integrated channels) and the seabed lift-off fix were made looking at seed 0 of the
@@ -59,8 +60,11 @@ def one(case: str, period: float, seed: int, workdir: Path) -> dict:
     named = [n["name"] for n in result["named_effects"]]
     current = next((n["params"] for n in result["named_effects"] if n["name"] == CARRIED), None)
     hidden = set(HIDDEN[case])
+    ambiguous = [{a["chosen"], *a["equivalent"]} for a in result["ambiguous"]]
     return {"case": case, "period_s": period, "seed": seed, "held_out": seed not in TUNING_SEEDS,
             "named": named, "detected": hidden <= set(named) if hidden else None,
+            "ambiguous": [sorted(a) for a in ambiguous],
+            "ambiguous_hidden": bool(hidden) and any(hidden <= a for a in ambiguous),
             "current_named": CARRIED in named,
             "current_east_mps": current["east_mps"] if current else None,
             "false_positives": [n for n in named if n not in hidden | {CARRIED}],
@@ -70,18 +74,20 @@ def one(case: str, period: float, seed: int, workdir: Path) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| logging | case | held-out runs | detected | current named | false positives | "
-           "gap shrink (median, min) |", "|---|---|---|---|---|---|---|"]
+    out = ["| logging | case | held-out runs | detected | ambiguous | current named | false positives | "
+           "gap shrink (median, min) |", "|---|---|---|---|---|---|---|---|"]
     for period in sorted({r["period_s"] for r in rows}, reverse=True):
         for case in HIDDEN:
             rs = [r for r in rows if r["period_s"] == period and r["case"] == case and r["held_out"]]
             if not rs:
                 continue
             det = "–" if case == "clean" else f"{sum(r['detected'] for r in rs)}/{len(rs)}"
+            amb = "–" if case == "clean" else f"{sum(r['ambiguous_hidden'] for r in rs)}/{len(rs)}"
             fp = sum(bool(r["false_positives"]) for r in rs)
             shrink = sorted(r["gap_shrink"] for r in rs)
-            out.append(f"| {period:g} s | {case} | {len(rs)} | {det} | {sum(r['current_named'] for r in rs)}"
-                       f"/{len(rs)} | {fp}/{len(rs)} | {shrink[len(shrink) // 2]:.2f}, {shrink[0]:.2f} |")
+            current = sum(r["current_named"] for r in rs)
+            out.append(f"| {period:g} s | {case} | {len(rs)} | {det} | {amb} | {current}/{len(rs)} | "
+                       f"{fp}/{len(rs)} | {shrink[len(shrink) // 2]:.2f}, {shrink[0]:.2f} |")
     return "\n".join(out)
 
 
@@ -91,7 +97,11 @@ def main() -> int:
     ap.add_argument("--periods", default="10,4,1")
     ap.add_argument("--cases", default=",".join(HIDDEN))
     ap.add_argument("--out", default=str(Path(__file__).with_name("closed_loop.json")))
+    ap.add_argument("--table-only", action="store_true", help="print the table of an existing --out file")
     args = ap.parse_args()
+    if args.table_only:
+        print(table(json.loads(Path(args.out).read_text())))
+        return 0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for period in (float(p) for p in args.periods.split(",")):
