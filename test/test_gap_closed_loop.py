@@ -41,3 +41,23 @@ def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_tab
     assert current["east_mps"] == pytest.approx(CURRENT_EAST_MPS, abs=0.005)
     assert abs(current["north_mps"]) < 0.005
     assert result["rmse_before"]["position"] > 100.0 > 10.0 > result["rmse_after"]["position"]
+
+
+def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):
+    """Sensor-noise seed 2, logged at 10 s: the roll residual of the fit windows sits above 1.5 floors
+    (a flight-channel gap) and no library effect explains it; the current, which explains all of the
+    dead-reckoning excess, is still named (flight channels have priority, not a veto)."""
+    mission = load_mission(config_path("missions/virtual_mooring.yaml"))
+    mission.scenario.seed = 2
+    runner = MissionRunner(mission, table_period_s=10.0,
+                           vehicle=noisy_vehicle(mission.scenario.vehicle, {})).run()
+    csv = tmp_path / "mooring.csv"
+    write_table(csv, [{k: v for k, v in r.items() if k not in TRUTH_ONLY} for r in runner.table],
+                {"vehicle": "tsukuyomi"})
+    result = run_gap(csv, mission.scenario.vehicle)
+    first_round = {t["name"]: t for t in result["search_log"][0]}
+    current = first_round["ocean_current"]
+    assert "roll" in current["explained"] and not current["passes"]      # the flight channel has a gap
+    assert current["passes_any_channel"]
+    assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
+    assert result["named_effects"][0]["params"]["east_mps"] == pytest.approx(CURRENT_EAST_MPS, abs=0.005)
