@@ -12,13 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..actuators import ACTUATOR_COLUMNS as COLUMN_OF_ACTUATOR
+from ..actuators import ACTUATOR_COLUMNS
 from ..config import ConfigError
 from ..frames import euler_from_quaternion, local_from_latlon, wrap_360
 from ..measured import COLUMNS, read_table
 
 CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
-ACTUATOR_COLUMNS = tuple(COLUMN_OF_ACTUATOR.values())     # pump_cc, battery_mm, ..., rudder_deg
 MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
 
 
@@ -156,7 +155,7 @@ def load_bag(path: str | Path) -> Measured:
                 add(name, t, math.degrees(angle))
         elif topic == "/glider/actuators":
             for name, pos in zip(msg.name, msg.position):
-                if name in ACTUATOR_COLUMNS:        # the reported positions: joints are named as the columns
+                if name in ACTUATOR_COLUMNS.values():   # reported positions: joints are named as the columns
                     add(name, t, pos)
         elif topic == "/glider/gps/fix":
             fixes[0].append(t)

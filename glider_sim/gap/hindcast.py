@@ -711,10 +711,10 @@ def dive_currents(ctx: Context, basis: PositionBasis, spec: ModelSpec) -> list[d
     the first value logged after the dive's closing fix, within 10 min)."""
     m = ctx.m
     rows = []
-    d = basis.rotated(spec)
+    d, sigma = basis.rotated(spec), basis.sigma()
     for k, (a, b) in enumerate(basis.pairs):
         c = (basis.gps[k] - d[k]) / basis.T[k]
-        sig = basis.sigma()[k] / basis.T[k]
+        sig = sigma[k] / basis.T[k]
         row = {"dive": k + 1, "t_start_s": float(m.fix_t[a]), "t_end_s": float(m.fix_t[b]),
                "duration_s": float(m.fix_t[b] - m.fix_t[a]), "time_free_s": float(basis.T[k]),
                "through_water_m": float(np.hypot(*basis.D[k])), "current_east_mps": float(c[1]),
