@@ -9,16 +9,22 @@ import yaml
 
 pytestmark = pytest.mark.ros
 CIRCLES = {"glider1": (34.0, 139.5), "glider2": (34.02, 139.5)}
+SURFACE_S = 60.0         # seabed sleep and Iridium window [s]
 
 
 def fleet_file(tmp_path):
     """The shipped fleet, each glider on the default mission moved onto a 500 m seabed for one
-    cycle (glider_sim.forecast.truth.shallow_variant): ~2.7 h of sim time instead of ~19 h."""
+    cycle (glider_sim.forecast.truth.shallow_variant), with 1 min of sleep and of Iridium window
+    (SURFACE_S) instead of 10: ~1.9 h of sim time instead of ~19 h."""
     from glider_sim.forecast.truth import shallow_variant
     from glider_sim.resources import config_path
     fleet = yaml.safe_load(config_path("fleets/two_moorings.yaml").read_text())
     fleet["params"] = str(config_path("ros/mission.params.yaml"))
     mission = shallow_variant(config_path("missions/virtual_mooring.yaml"), tmp_path / "shallow.yaml")
+    data = yaml.safe_load(mission.read_text())
+    data["mission"]["states"]["surface"]["transmit_s"] = SURFACE_S
+    data["mission"]["states"]["sleep"]["duration_s"] = SURFACE_S
+    mission.write_text(yaml.safe_dump(data))
     for glider in fleet["gliders"].values():
         glider["scenario"] = str(mission)
     path = tmp_path / "fleet.yaml"

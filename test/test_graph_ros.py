@@ -278,20 +278,33 @@ def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
                     "/glider/actuators": {"missing": 1, "duplicated": 0, "first_s": 300.0}}
 
 
+def one_yo(tmp_path) -> Path:
+    """slocum_yo.yaml with one yo instead of two (about 520 s of sim time)."""
+    import yaml
+
+    from glider_sim.vehicle import config_path
+    data = yaml.safe_load(YO.read_text())
+    data["cycles"] = 1
+    data["vehicle"] = str(config_path(f"vehicles/{data['vehicle']}"))
+    path = tmp_path / "one_yo.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
 def test_real_time_factor_paces_the_graph(tmp_path):
-    """real_time_factor = 50: no tick starts before its wall-clock time, so the 1024 s yo takes at
-    least 1024 / 50 s (unpaced it takes about 8 s with start-up), and the paced graph does not
-    stall either; the bag is still complete."""
+    """real_time_factor = 50: no tick starts before its wall-clock time, so one yo of about 520 s
+    takes at least 520 / 50 s (unpaced it takes about 5 s with start-up), and the paced graph does
+    not stall either; the bag is still complete."""
     from glider_msgs_py.bag import read_bag, stamp_ns
     from glider_sim.launcher import launch
     from glider_sim.lockstep import lockstep_gaps
-    path = params_file(tmp_path)
+    path = params_file(tmp_path, scenario=one_yo(tmp_path))
     path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
     result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
     assert all(code == 0 for code in result["exit_codes"].values()), result
     acks = [stamp_ns(d) for topic, _, _, d in read_bag(tmp_path / "bag") if topic == "/glider/tick_ack"]
     sim_s = max(acks) / 1e9
-    assert sim_s > 1000
+    assert sim_s > 450                                        # the whole yo, down to 60 m and back
     assert sim_s / 50 <= result["wall_s"] <= sim_s / 50 + 60
     assert lockstep_gaps(tmp_path / "bag", actuators=actuator_nodes()) == {}
 

@@ -1,13 +1,12 @@
-"""mission_node in the ROS 2 graph (real rclpy, Fast DDS on loopback): the default mission gives the
-engine's state sequence and surfacings, and its recording is complete on a loaded machine; services
-and parameters drive it."""
+"""mission_node in the ROS 2 graph (real rclpy, Fast DDS on loopback): the default mission, moved
+onto a 500 m seabed, gives the engine's state sequence and surfacings, and its recording is complete
+on a loaded machine; services and parameters drive it."""
 import contextlib
 import math
 import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -16,23 +15,32 @@ from test_graph_ros import ROOT, RosClient, ros_env, stop
 pytestmark = pytest.mark.ros
 MISSION = ROOT / "config/missions/virtual_mooring.yaml"
 PARAMS = ROOT / "config/ros/mission.params.yaml"
+SEABED_M = 500.0
+CYCLES = 2
 
 
 @pytest.fixture(scope="module")
-def engine_run():
+def shallow_mission(tmp_path_factory):
+    """The default mission on a 500 m seabed with a 10 min sleep, two cycles
+    (glider_sim.forecast.truth.shallow_variant): ~4.5 h of sim time instead of ~18.7 h, with every
+    state of both cycles, a GPS correction between them and three surfacings to compare."""
+    from glider_sim.forecast.truth import shallow_variant
+    return shallow_variant(MISSION, tmp_path_factory.mktemp("shallow") / "shallow_mooring.yaml",
+                           seabed_m=SEABED_M, cycles=CYCLES)
+
+
+@pytest.fixture(scope="module")
+def engine_run(shallow_mission):
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
-    return MissionRunner(load_mission(MISSION)).run()
-
-
-LOAD_S = 90.0          # wall seconds the two CPU-bound processes run beside the graph
+    return MissionRunner(load_mission(shallow_mission)).run()
 
 
 @contextlib.contextmanager
-def busy_cores(seconds: float, count: int = 2):
-    """`count` CPU-bound processes (each in its own process group) for at most `seconds`."""
-    code = f"import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
-    procs = [subprocess.Popen([sys.executable, "-c", code], start_new_session=True) for _ in range(count)]
+def busy_cores(count: int = 2):
+    """`count` CPU-bound processes (each in its own process group) while the block runs."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True:\n    pass\n"], start_new_session=True)
+             for _ in range(count)]
     try:
         yield procs
     finally:
@@ -43,28 +51,30 @@ def busy_cores(seconds: float, count: int = 2):
 
 
 @pytest.fixture(scope="module")
-def loaded_run(tmp_path_factory):
-    """The default mission through the multi-process graph, recorded, while two CPU-bound processes
-    hold both cores for the first LOAD_S seconds."""
+def loaded_run(shallow_mission, tmp_path_factory):
+    """The shallow mission through the multi-process graph, recorded, while two CPU-bound processes
+    hold both cores from before the first node starts until the last one has exited."""
     from glider_sim.launcher import launch
-    out = tmp_path_factory.mktemp("mission") / "bag"
-    start = time.monotonic()
-    with busy_cores(LOAD_S):
-        result = launch(PARAMS, out, timeout_s=1200, env={"ROS_DOMAIN_ID": "61"})
+    tmp = tmp_path_factory.mktemp("mission")
+    params = tmp / "mission.params.yaml"
+    params.write_text(PARAMS.read_text().replace("../missions/virtual_mooring.yaml", str(shallow_mission)))
+    out = tmp / "bag"
+    with busy_cores(2) as hogs:
+        result = launch(params, out, timeout_s=1200, env={"ROS_DOMAIN_ID": "61"})
+        assert all(hog.poll() is None for hog in hogs)        # the load lasted the whole run
     assert all(code == 0 for code in result["exit_codes"].values()), result
-    assert time.monotonic() - start > LOAD_S                 # the graph ran loaded the whole LOAD_S
     return out
 
 
 @pytest.fixture(scope="module")
-def graph_track(loaded_run):
+def graph_track(loaded_run, shallow_mission):
     from glider_control import report
     from glider_control.config import load_mission
-    mission = load_mission(MISSION)
+    mission = load_mission(shallow_mission)
     return report.from_bag(loaded_run, mission.config, mission.scenario.environment), mission
 
 
-def test_recording_on_a_loaded_machine_is_complete_and_opens_in_rosbags(loaded_run):
+def test_recording_on_a_loaded_machine_is_complete_and_opens_in_rosbags(loaded_run, engine_run):
     """Flow control: the load slows the graph instead of losing data. Every tick is in the bag,
     and rosbags (a third-party reader that needs the MCAP summary and end magic) opens it."""
     from rosbags.highlevel import AnyReader
@@ -80,8 +90,12 @@ def test_recording_on_a_loaded_machine_is_complete_and_opens_in_rosbags(loaded_r
         depths = [reader.deserialize(raw, c.msgtype).data
                   for c, _t, raw in reader.messages(connections=[c for c in reader.connections
                                                                  if c.topic == "/glider/depth"])]
-    assert counts["/glider/tick_ack"] > 60_000                # the whole 18.7 h mission, at 1 s ticks
-    assert max(depths) > 2900.0                               # down to the 3000 m seabed
+    # the whole mission, at 1 s ticks: as long as on the engine (the graph's transitions are within
+    # 5 % of the engine's, test_graph_mission_gives_the_engine_state_sequence_and_surfacings)
+    engine_end_s = next(e["t"] for e in engine_run.controller.events
+                        if e["transition"] and e["state"] == "COMPLETE")
+    assert counts["/glider/tick_ack"] == pytest.approx(engine_end_s, rel=0.05)
+    assert max(depths) > SEABED_M - 5.0                       # down to the 500 m seabed
     meta = read_metadata(loaded_run)
     assert meta["message_count"] == sum(counts.values())
 
