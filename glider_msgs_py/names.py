@@ -70,6 +70,15 @@ def reliable_qos(depth: int = 100):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def recorded_qos(depth: int):
+    """The per-tick topics: reliable, keep-last `depth` (the recorder may lag that far behind), and
+    transient local, so that a recorder whose reader matched a writer late still gets what the writer
+    sent before. Under load the reader side of a match can trail the writer side by hundreds of ticks:
+    the writers had matched the recorder (the start-up check), its reader had not matched them, and a
+    volatile reader dropped those messages (787 joint states of a yo, from t = 1 s)."""
+    return latched_qos(depth)
+
+
 # History of the state topics (mission state and diagnostics): a late subscriber gets up to this many
 # past messages, the newest last. More than a mission emits within the recorder's flow-control window,
 # so the recorder (which may lag that far) loses none of them either.

@@ -52,7 +52,7 @@ class ActuatorNode(Node):
         cmd_topic, _, unit = names.ACTUATOR_TOPICS[actuator]
         cmd_topic = self.topic(cmd_topic)
         qos = names.reliable_qos()
-        pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
+        pub_qos = names.recorded_qos(RECORD_DEPTH)
         self.joint_pub = self.create_publisher(JointState, self.topic(names.ACTUATORS), pub_qos)
         self.power_pub = self.create_publisher(DiagnosticArray, self.topic(names.POWER), pub_qos)
         self.reporter = ActuatorReporter(actuator, self.act, self.joint_pub, self.power_pub)

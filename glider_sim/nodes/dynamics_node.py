@@ -219,7 +219,7 @@ class SimulatedVehicle:
 class DynamicsNode(Node):
     def __init__(self):
         super().__init__("dynamics_node", parameter_overrides=SIM_TIME)
-        self.pub_qos = names.reliable_qos(RECORD_DEPTH)      # the recorder may lag behind
+        self.pub_qos = names.recorded_qos(RECORD_DEPTH)
         self.vehicles = [SimulatedVehicle(self, ns, scenario, prefix)
                          for ns, scenario, prefix in self._fleet()]
         first = self.vehicles[0].sim
