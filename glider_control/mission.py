@@ -130,7 +130,8 @@ class MissionController:
         return True, "will hold at the surface after the current cycle"
 
     def request_change(self, name: str, value: float) -> None:
-        """Queue a mission change; it takes effect at the next surfacing, between cycles."""
+        """Queue a mission change; it takes effect when the glider next leaves the surface (the end of
+        the surfacing between cycles, or of PRE_DIVE before the first dive)."""
         if name not in CHANGEABLE:
             raise ValueError(f"mission parameter '{name}' cannot be changed "
                              f"(changeable: {', '.join(sorted(CHANGEABLE))})")

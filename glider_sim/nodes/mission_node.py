@@ -7,7 +7,8 @@ after that tick's sensor messages, publishes the commands that changed, then ack
 Services (std_srvs/Trigger): /glider/mission/start, /abort, /pause_at_surface.
 Parameters: `scenario` (the mission YAML), `autostart`, and the between-cycle changes
 watch_circle_lat_deg, watch_circle_lon_deg, watch_circle_radius_m, seabed_depth_m, max_depth_m,
-sleep_s, cycles (set with `ros2 param set`; they take effect at the next surfacing).
+sleep_s, cycles (set with `ros2 param set`; they take effect when the glider next leaves the
+surface: at the end of the surfacing, or of PRE_DIVE before the first dive).
 """
 from __future__ import annotations
 
