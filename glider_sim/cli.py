@@ -117,11 +117,10 @@ def _mission(args) -> int:
           f"in {wall:.1f} s")
     _mission_report(report.from_runner(runner), mission, args.out)
     if args.table:
-        from .gap.synthetic import TRUTH_ONLY
+        from .gap.synthetic import readings
         from .measured import write_table
         env = mission.scenario.environment
-        readings = [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in runner.table]
-        write_table(args.table, readings, {"vehicle": mission.scenario.vehicle.name,
+        write_table(args.table, readings(runner.table), {"vehicle": mission.scenario.vehicle.name,
                                                "source": "glider_sim mission", "mission": args.config,
                                                "origin_lat_deg": env.origin_lat_deg,
                                                "origin_lon_deg": env.origin_lon_deg})

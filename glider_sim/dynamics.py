@@ -81,16 +81,11 @@ NINFO = 5
 
 @njit(cache=True)
 def profile_at(prof, dz, depth):
-    """Linear interpolation in uniform depth tables prof[k, i] at depth (clamped to the table)."""
-    n = prof.shape[1]
-    s = depth / dz
-    if s <= 0.0:
-        return prof[:, 0]
-    i = int(s)
-    if i >= n - 1:
-        return prof[:, n - 1]
-    f = s - i
-    return prof[:, i] * (1.0 - f) + prof[:, i + 1] * f
+    """Every row of the uniform depth tables prof[k, i] at depth (profile_value of each row)."""
+    out = np.empty(prof.shape[0])
+    for row in range(prof.shape[0]):
+        out[row] = profile_value(prof, dz, depth, row)
+    return out
 
 
 # profile rows
@@ -99,7 +94,7 @@ PROF_RHO, PROF_TEMP, PROF_PRES, PROF_CN, PROF_CE = 0, 1, 2, 3, 4
 
 @njit(cache=True)
 def profile_value(prof, dz, depth, row):
-    """profile_at(prof, dz, depth)[row] without building the whole column (the kernel's inner loop)."""
+    """Linear interpolation in the uniform depth table prof[row, i] at depth (clamped to the table)."""
     n = prof.shape[1]
     s = depth / dz
     if s <= 0.0:

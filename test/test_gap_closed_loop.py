@@ -6,11 +6,12 @@ data really hold."""
 import pytest
 
 from glider_control.config import load_mission
-from glider_control.runner import MissionRunner
-from glider_sim.gap.synthetic import TRUTH_ONLY, noisy_vehicle
+from glider_sim.gap.synthetic import generate_mission
 from glider_sim.gap.workflow import run_gap
 from glider_sim.measured import write_table
 from glider_sim.vehicle import config_path
+
+MISSION = config_path("missions/virtual_mooring.yaml")
 
 CURRENT_EAST_MPS = 0.15            # config/missions/virtual_mooring.yaml
 
@@ -19,17 +20,16 @@ CURRENT_EAST_MPS = 0.15            # config/missions/virtual_mooring.yaml
 def mooring_table():
     """One engine run logged every second; the 4 s and 10 s logs are its rows at those times plus
     every GPS fix (the sensors are sampled at every step whatever the log interval)."""
-    mission = load_mission(config_path("missions/virtual_mooring.yaml"))
+    mission = load_mission(MISSION)
     assert mission.scenario.environment.current_ned(1500.0) == pytest.approx((0.0, CURRENT_EAST_MPS, 0.0))
-    truth = noisy_vehicle(mission.scenario.vehicle, {})          # realistic sensor noise, nothing hidden
-    runner = MissionRunner(mission, table_period_s=1.0, vehicle=truth).run()
-    return mission, runner.table
+    rows, _ = generate_mission(MISSION, {}, seed=0, period_s=1.0)   # realistic sensor noise, nothing hidden
+    return mission, rows
 
 
 @pytest.mark.parametrize("period_s", [10.0, 4.0, 1.0])
 def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_table, period_s, tmp_path):
     mission, table = mooring_table
-    rows = [{k: v for k, v in r.items() if k not in TRUTH_ONLY} for r in table       # what a glider logs
+    rows = [r for r in table
             if "lat_deg" in r or abs(r["time_s"] / period_s - round(r["time_s"] / period_s)) < 1e-6]
     csv = tmp_path / "mooring.csv"
     write_table(csv, rows, {"vehicle": "tsukuyomi", "mission": "virtual_mooring.yaml"})
@@ -47,14 +47,10 @@ def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):
     """Sensor-noise seed 2, logged at 10 s: the roll residual of the fit windows sits above 1.5 floors
     (a flight-channel gap) and no library effect explains it; the current, which explains all of the
     dead-reckoning excess, is still named (flight channels have priority, not a veto)."""
-    mission = load_mission(config_path("missions/virtual_mooring.yaml"))
-    mission.scenario.seed = 2
-    runner = MissionRunner(mission, table_period_s=10.0,
-                           vehicle=noisy_vehicle(mission.scenario.vehicle, {})).run()
+    rows, meta = generate_mission(MISSION, {}, seed=2, period_s=10.0)
     csv = tmp_path / "mooring.csv"
-    write_table(csv, [{k: v for k, v in r.items() if k not in TRUTH_ONLY} for r in runner.table],
-                {"vehicle": "tsukuyomi"})
-    result = run_gap(csv, mission.scenario.vehicle)
+    write_table(csv, rows, meta)
+    result = run_gap(csv, load_mission(MISSION).scenario.vehicle)
     first_round = {t["name"]: t for t in result["search_log"][0]}
     current = first_round["ocean_current"]
     assert "roll" in current["explained"] and not current["passes"]      # the flight channel has a gap

@@ -27,14 +27,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from glider_control.config import load_mission  # noqa: E402
-from glider_control.runner import MissionRunner  # noqa: E402
-from glider_sim.gap.synthetic import TRUTH_ONLY, noisy_vehicle  # noqa: E402
+from glider_sim.gap.synthetic import generate_mission  # noqa: E402
 from glider_sim.gap.workflow import run_gap  # noqa: E402
 from glider_sim.measured import write_table  # noqa: E402
-from glider_sim.vehicle import config_path  # noqa: E402
+from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 MISSION = "missions/virtual_mooring.yaml"
+VEHICLE = "vehicles/tsukuyomi.yaml"   # the mission's vehicle: what `glider-sim gap` is given
 CARRIED = "ocean_current"            # in the mission's environment: the data really carry it
 # hidden effects, each at a size a glider pilot would care about
 HIDDEN = {
@@ -48,15 +47,11 @@ TUNING_SEEDS = (0,)
 
 
 def one(case: str, period: float, seed: int, workdir: Path) -> dict:
-    mission = load_mission(config_path(MISSION))
-    mission.scenario.seed = seed
-    truth = noisy_vehicle(mission.scenario.vehicle, HIDDEN[case])
-    runner = MissionRunner(mission, table_period_s=period, vehicle=truth).run()
+    rows, meta = generate_mission(config_path(MISSION), HIDDEN[case], seed=seed, period_s=period)
     csv = workdir / f"{case}_{period:g}_{seed}.csv"
-    readings = [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in runner.table]
-    write_table(csv, readings, {"vehicle": mission.scenario.vehicle.name, "mission": MISSION})
+    write_table(csv, rows, meta)
     start = time.perf_counter()
-    result = run_gap(csv, mission.scenario.vehicle)
+    result = run_gap(csv, load_vehicle(config_path(VEHICLE)))
     named = [n["name"] for n in result["named_effects"]]
     current = next((n["params"] for n in result["named_effects"] if n["name"] == CARRIED), None)
     hidden = set(HIDDEN[case])

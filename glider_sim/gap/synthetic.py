@@ -23,6 +23,11 @@ SENSOR_NOISE = {"pressure": {"noise_std": 0.02, "quantum": 0.01},
 TRUTH_ONLY = ("east_m", "north_m", "speed_mps")     # simulated truth a real glider does not measure
 
 
+def readings(rows: list[dict]) -> list[dict]:
+    """The rows without the simulated truth (TRUTH_ONLY): what a glider logs."""
+    return [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in rows]
+
+
 def noisy_vehicle(vehicle: Vehicle, effects: dict, noise: bool = True) -> Vehicle:
     raw = copy.deepcopy(vehicle.raw)
     raw["effects"] = copy.deepcopy(effects)
@@ -63,13 +68,13 @@ def generate_mission(mission_path: str | Path, effects: dict, seed: int = 0, cyc
                      keep_truth: bool = False) -> tuple[list[dict], dict]:
     """The measured-data table of a closed-loop mission (glider_control.runner.MissionRunner) flown with
     hidden `effects` on its vehicle and SENSOR_NOISE: the readings the controller received every period_s
-    and at every GPS fix. `cycles` overrides the mission's; `current=False` removes the environment's
-    current (a clean water column)."""
+    and at every GPS fix. The controller knows the mission's own vehicle, not the effects. `cycles`
+    overrides the mission's; `current=False` removes the environment's current (a clean water column)."""
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
     mission = load_mission(mission_path)
     sc = mission.scenario
-    sc.vehicle = noisy_vehicle(sc.vehicle, effects, noise)
+    truth = noisy_vehicle(sc.vehicle, effects, noise)
     sc.seed = seed
     if cycles is not None:
         mission.config.cycles = int(cycles)
@@ -78,10 +83,8 @@ def generate_mission(mission_path: str | Path, effects: dict, seed: int = 0, cyc
         env.pop("current", None)
         env.setdefault("density", {"kind": "constant", "value_kgm3": sc.vehicle.reference_density})
         sc.environment = Environment.from_config(Section(env, mission_path, "environment"))
-    runner = MissionRunner(mission, table_period_s=period_s).run()
-    rows = runner.table
-    if not keep_truth:
-        rows = [{k: v for k, v in row.items() if k not in TRUTH_ONLY} for row in rows]
+    runner = MissionRunner(mission, table_period_s=period_s, vehicle=truth).run()
+    rows = runner.table if keep_truth else readings(runner.table)
     meta = {"vehicle": sc.vehicle.name, "source": f"synthetic: {Path(mission_path).name} (closed loop), "
             f"{mission.config.cycles} cycles, {period_s:g} s rows, seed {seed}",
             "origin_lat_deg": sc.environment.origin_lat_deg, "origin_lon_deg": sc.environment.origin_lon_deg}
