@@ -126,3 +126,34 @@ def test_per_dive_current_and_flight_products_on_comet(tmp_path, segment, capsys
     w = np.array(rows["vertical_water_velocity_mps"], float)
     aoa = np.array(rows["angle_of_attack_deg"], float)
     assert abs(np.nanmedian(w)) < 0.01 and np.nanmedian(np.abs(aoa)) < 6.0
+
+
+def test_fit_windows_keep_dives_and_climbs_in_proportion():
+    """A yo record alternates dive and climb windows; a plain stride of 2 kept only the dives (so drag and
+    buoyancy were one combination and K_D0 was held on comet). The subset keeps both, spread evenly."""
+    from glider_sim.gap.search import fit_subset
+    windows = list(range(1, 35))
+    phases = ["dive" if w % 2 else "climb" for w in windows]
+    chosen = fit_subset(windows, phases, 2)
+    kinds = [phases[windows.index(w)] for w in chosen]
+    assert kinds.count("dive") == kinds.count("climb") == 8
+    assert 16 <= len(chosen) <= 18 and chosen == sorted(chosen)
+    assert chosen[0] <= 2 and chosen[-1] >= 33                     # spread over the whole record
+    assert fit_subset(windows, phases, 1) == windows
+
+
+@needs_comet
+def test_comet_calibration_agrees_with_the_peer_method_on_the_same_file():
+    """MAP calibration of the G2 on comet 222-02-154 against gliderflight's own glidertrim run on the same
+    file (docs/slocum_g2/results/peer_glidertrim.md: Cd0 0.2087, Vg 0.071549 m³; the peer's July value,
+    0.1699, is from other dives). Measured: K_D0 10.30 ± 0.24 (Cd0 = K_D0 / (½ ρ S) = 0.2011, −3.6 %),
+    V0 0.0715463 (−0.004 %), depth RMSE 0.486 -> 0.165 m. Drag is fitted (not held), nothing at a bound."""
+    from glider_sim.gap.workflow import run_gap
+    res = run_gap(COMET / "dbd" / f"{SEGMENT}.dbd", load_vehicle(G2), "auto", cache_dir=COMET / "cac")
+    cal = res["calibration"]
+    assert {"K_D0", "neutral_volume_m3"} <= set(cal["fitted"]) and not cal["at_bound"]
+    cd0 = cal["values"]["K_D0"] / (0.5 * 1024.0 * 0.1)          # the vehicle file's K = ½ ρ S C convention
+    assert abs(cd0 / 0.2087 - 1.0) < 0.10, cd0
+    assert abs(cal["values"]["neutral_volume_m3"] / 0.071549 - 1.0) < 0.001
+    assert res["rmse_after_calibration"]["depth"] < 0.5 * res["rmse_before"]["depth"]
+    assert [e["name"] for e in res["named_effects"]] == ["ocean_current"]

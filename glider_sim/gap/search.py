@@ -126,7 +126,7 @@ class Evaluator:
                          ref.model.get("surface_depth"), spec.depth_offset_m)
         dur = np.array([(w.lengths[i] - 1) * ctx.m.dt for i in flying])
         step = max(1, int(math.ceil(dur.sum() / self.fit_budget_s))) if len(dur) else 1
-        chosen = flying[::step] if step > 1 else flying
+        chosen = fit_subset(flying, [w.phase[i] for i in flying], step)
         self.fit_windows = w.subset(chosen)
         r0 = np.concatenate([[0], np.cumsum(w.lengths)])
         self.fit_init = np.array([self._full_state(r0[i]) for i in chosen]) if chosen else np.zeros((0, 12))
@@ -168,6 +168,20 @@ class Evaluator:
             res.values["surface_depth"], res.model["surface_depth"] = v + d, model + d
             res.rows["surface_depth"] = rows
         return res
+
+
+def fit_subset(windows: list, phases: list, step: int) -> list:
+    """About one in `step` of `windows`, spread evenly over the record within each phase: dives and climbs
+    alternate, so a plain stride of 2 would keep only dives, and dive-only data cannot tell drag from
+    buoyancy (both scale the dive's depth rate; a climb's goes the other way with buoyancy)."""
+    if step <= 1:
+        return list(windows)
+    chosen = []
+    for phase in dict.fromkeys(phases):
+        mine = [w for w, p in zip(windows, phases) if p == phase]
+        k = max(1, round(len(mine) / step))
+        chosen += [mine[int(j)] for j in np.unique(np.round(np.linspace(0, len(mine) - 1, k)))]
+    return sorted(chosen)
 
 
 def _store(cache: dict, key, value, size: int) -> None:
