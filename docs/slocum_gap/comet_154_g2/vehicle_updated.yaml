@@ -1,8 +1,8 @@
-# written by glider-sim gap: unexplained residual on depth, heading, pitch, position, roll, surface_depth: no effect in the library explains it (see residual_shape)
+# written by glider-sim gap: unexplained residual on depth, heading, pitch, roll, surface_depth after naming ocean_current: no effect in the library explains it (see residual_shape)
 name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered
 reference_density_kgm3: 1024.0
-neutral_volume_m3: 0.07158219152091236
+neutral_volume_m3: 0.07154633664233788
 max_depth_m: 200.0
 hull:
   length_m: 2.0
@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - -0.001255761212892696
-    - -0.00022478449477416842
+    - -0.0011944624902723105
+    - -0.0002286146749596078
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -39,14 +39,14 @@ added_mass:
   pitch_kgm2: 14.0
   yaw_kgm2: 15.0
 hydrodynamics:
-  K_D0: 8.7
+  K_D0: 10.297628498349237
   K_D: 537.2
   K_beta: -238.0
   K_L0: 0.0
   K_L: 385.8
   K_MR: -20.0
   K_q1: -20.0
-  K_M0: 0.0
+  K_M0: 0.19116828244210143
   K_M: -70.8
   K_q2: -100.0
   K_MY: 83.0
@@ -55,7 +55,7 @@ hydrodynamics:
   K_qq: 4.0
   K_rr: 4.0
 rudder:
-  area_m2: 0.0048367545636622145
+  area_m2: 0.00376628473144925
   aspect_ratio: 3.0
   position_m:
   - -1.0
@@ -111,6 +111,11 @@ actuators:
 effects:
   hull_compressibility:
     epsilon_per_pa: 5.0e-10
+  ocean_current:
+    shear_east_per_m: 0.0
+    shear_north_per_m: 0.0
+    east_mps: -0.13177005239166478
+    north_mps: 0.15578402378276995
 priors:
   K_D0:
     sd: 0.2
