@@ -41,6 +41,9 @@ def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_tab
     assert current["east_mps"] == pytest.approx(CURRENT_EAST_MPS, abs=0.005)
     assert abs(current["north_mps"]) < 0.005
     assert result["rmse_before"]["position"] > 100.0 > 10.0 > result["rmse_after"]["position"]
+    # both dives fly west through the water, back to the mooring: a compass bias would be a cross current
+    # (the smallest separable bias is ~29°, the library detects from 15°), and the report says so
+    assert "fly one way" in result["not_testable"]["compass_bias"]
 
 
 def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):

@@ -233,3 +233,19 @@ def test_without_battery_the_longitudinal_model_runs_and_is_honest_about_buoyanc
     assert {"pump_volume_bias", "net_mass_error"} <= {group["chosen"], *group["equivalent"]}
     assert 8.0 < group["params"]["pump_volume_bias"]["cc"] < 15.0
     assert r["gap_shrink_per_channel"]["depth"] > 0.8
+
+
+def test_compass_bias_resolution_from_the_dives_tracks():
+    """σ_b of a compass bias fitted beside a uniform current (dead reckoning Δ = Rot(−b)·D + c·T). Four
+    1 km dives to the four points of the compass: the bias columns are orthogonal to the current's, so
+    σ_b = σ/(2 L) with σ² = 2·(5 m)² + (5 % of 1 km)², i.e. 1.447°. Two dives on one track and at one
+    speed: a current takes the bias up exactly."""
+    L, T = 1000.0, 4000.0
+    tracks = np.array([[L, 0.0], [0.0, L], [-L, 0.0], [0.0, -L]])            # north, east
+    basis = hc.PositionBasis(np.zeros((4, 2), int), tracks, np.full(4, T), np.zeros(4), tracks.copy(),
+                             np.zeros(4, int), gps_sigma=5.0)
+    sigma = math.sqrt(2 * 5.0 ** 2 + (0.05 * L) ** 2)
+    assert basis.compass_sd_deg() == pytest.approx(math.degrees(sigma / (2 * L)), rel=1e-9)
+    one_way = hc.PositionBasis(np.zeros((2, 2), int), tracks[[1, 1]], np.full(2, T), np.zeros(2),
+                               tracks[[1, 1]], np.zeros(2, int), gps_sigma=5.0)
+    assert one_way.compass_sd_deg() == math.inf

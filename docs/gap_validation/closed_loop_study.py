@@ -5,7 +5,8 @@ in the loop, the sensor readings logged every 1, 4 or 10 s as `glider-sim missio
 hidden in the simulated vehicle (or none). `glider-sim gap` then sees the plain vehicle.
 
 Counted per run: detected = the hidden effect is named; ambiguous = it is reported in an ambiguous
-pair (fitted, but not separable from an equivalent effect on this data); the carried current is named;
+pair (fitted, but not separable from an equivalent effect on this data); not testable = the workflow
+reports that this data cannot show it (with its reason); the carried current is named;
 a false positive = anything else named; gap shrink as the workflow reports it.
 
 The hindcast changes behind these numbers (first-order hold of the logged actuators, per-run
@@ -60,6 +61,7 @@ def one(case: str, period: float, seed: int, workdir: Path) -> dict:
             "named": named, "detected": hidden <= set(named) if hidden else None,
             "ambiguous": [sorted(a) for a in ambiguous],
             "ambiguous_hidden": bool(hidden) and any(hidden <= a for a in ambiguous),
+            "not_testable_hidden": {h: why for h, why in result["not_testable"].items() if h in hidden},
             "current_named": CARRIED in named,
             "current_east_mps": current["east_mps"] if current else None,
             "false_positives": [n for n in named if n not in hidden | {CARRIED}],
@@ -68,21 +70,26 @@ def one(case: str, period: float, seed: int, workdir: Path) -> dict:
             "gap_seconds": time.perf_counter() - start}
 
 
+COLUMNS = ("logging", "case", "held-out runs", "detected", "ambiguous", "reported not testable",
+           "current named", "false positives", "gap shrink (median, min)")
+
+
 def table(rows: list[dict]) -> str:
-    out = ["| logging | case | held-out runs | detected | ambiguous | current named | false positives | "
-           "gap shrink (median, min) |", "|---|---|---|---|---|---|---|---|"]
+    out = ["| " + " | ".join(COLUMNS) + " |", "|---" * len(COLUMNS) + "|"]
     for period in sorted({r["period_s"] for r in rows}, reverse=True):
         for case in HIDDEN:
             rs = [r for r in rows if r["period_s"] == period and r["case"] == case and r["held_out"]]
             if not rs:
                 continue
-            det = "–" if case == "clean" else f"{sum(r['detected'] for r in rs)}/{len(rs)}"
-            amb = "–" if case == "clean" else f"{sum(r['ambiguous_hidden'] for r in rs)}/{len(rs)}"
-            fp = sum(bool(r["false_positives"]) for r in rs)
+
+            def count(key, hidden_only=True):
+                n = sum(bool(r.get(key)) for r in rs)
+                return "–" if hidden_only and case == "clean" else f"{n}/{len(rs)}"
             shrink = sorted(r["gap_shrink"] for r in rs)
-            current = sum(r["current_named"] for r in rs)
-            out.append(f"| {period:g} s | {case} | {len(rs)} | {det} | {amb} | {current}/{len(rs)} | "
-                       f"{fp}/{len(rs)} | {shrink[len(shrink) // 2]:.2f}, {shrink[0]:.2f} |")
+            cells = [f"{period:g} s", case, str(len(rs)), count("detected"), count("ambiguous_hidden"),
+                     count("not_testable_hidden"), count("current_named", False),
+                     count("false_positives", False), f"{shrink[len(shrink) // 2]:.2f}, {shrink[0]:.2f}"]
+            out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 

@@ -648,6 +648,22 @@ class PositionBasis:
         """1σ per component of each dive's displacement: σ² = 2σ_gps² + (DR_FRACTION·distance)²."""
         return np.sqrt(2.0 * self.gps_sigma ** 2 + (DR_FRACTION * np.hypot(self.D[:, 0], self.D[:, 1])) ** 2)
 
+    def compass_sd_deg(self) -> float:
+        """Standard error of a compass bias fitted beside a uniform current: a bias b turns each dive's
+        through-water displacement, ∂Δ/∂b = (D_e, −D_n), and the current's columns are T; when every
+        dive flies the same D/T (one track, one speed) a current takes the bias up exactly. inf with
+        fewer than two dives."""
+        if len(self.T) < 2:
+            return math.inf
+        w = 1.0 / self.sigma()
+        A = np.zeros((2 * len(self.T), 3))
+        A[0::2, 0], A[0::2, 1] = w * self.D[:, 1], w * self.T          # north rows: bias, current north
+        A[1::2, 0], A[1::2, 2] = -w * self.D[:, 0], w * self.T         # east rows: bias, current east
+        info = A.T @ A
+        if np.linalg.matrix_rank(info) < 3:
+            return math.inf
+        return math.degrees(math.sqrt(np.linalg.inv(info)[0, 0]))
+
 
 def dive_pairs(m: Measured, depth: np.ndarray) -> list[tuple[int, int]]:
     """(last fix before, first fix after) each dive, a stretch of rows deeper than DIVE_DEPTH_M: the

@@ -432,6 +432,7 @@ def observable(ctx: hc.Context, ev: Evaluator) -> dict:
     pairs = len(ev.basis.pairs)
     duration = float(m.t[-1] - m.t[0])
     wing = m.col("wingtip_deg")
+    compass_limit = DETECT_SIGMA * ev.basis.compass_sd_deg()
     for c in CANDIDATES:
         reason = None
         if c.name == "hull_compressibility" and span < 20.0:
@@ -443,6 +444,10 @@ def observable(ctx: hc.Context, ev: Evaluator) -> dict:
             reason = "no dive between two GPS fixes"
         elif c.name == "compass_bias" and pairs < 2:
             reason = f"{pairs} dive(s) between GPS fixes (< 2: the bias and the current are not separable)"
+        elif c.name == "compass_bias" and compass_limit > c.spec.detectable["deg"]:
+            reason = (f"the dives' tracks through the water tell a compass bias from a current only above "
+                      f"{compass_limit:.0f}° ({DETECT_SIGMA:g} σ; the library detects from "
+                      f"{c.spec.detectable['deg']:g}°): they fly one way, where a bias is a cross current")
         elif c.name == "cg_lateral_offset" and not m.has("roll_deg"):
             reason = "roll not measured"
         elif c.name == "battery_position_bias" and not m.has("battery_mm"):
