@@ -12,7 +12,7 @@ residual z.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from . import dynamics as dyn
@@ -171,6 +171,28 @@ def parse_priors(section: Section, vehicle) -> dict[str, Prior]:
         if not lo <= value <= hi:
             raise sub.error("value", f"must be in [{lo}, {hi}], got {value}")
         out[name] = Prior(value, sub.number("sd", positive=True), dist, sub.string("source"))
+    return out
+
+
+def override_sd(priors: dict[str, Prior], items: list[str] | None) -> dict[str, Prior]:
+    """`--prior NAME=SD` (repeatable): the vehicle file's prior of NAME with a new spread SD (in the
+    parameter's unit; a fraction for a lognormal prior), e.g. for another glider of the same class whose
+    trim the file's own glider does not tell."""
+    from .config import ConfigError
+    out = dict(priors)
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in priors:
+            raise ConfigError("--prior", name or item, f"expected NAME=SD with NAME one of the vehicle's "
+                                                       f"priors ({', '.join(priors)})")
+        try:
+            sd = float(text)
+        except ValueError:
+            sd = math.nan
+        if not sd > 0.0 or not math.isfinite(sd):
+            raise ConfigError("--prior", name, f"SD must be a positive number, got {text!r}")
+        out[name] = replace(priors[name], sd=sd, source=f"{priors[name].source}; sd {sd:g} set by --prior")
     return out
 
 

@@ -54,3 +54,33 @@ def test_whole_workflow_runs_on_real_data_with_calibration(tmp_path, capsys):
     assert r["rmse_after"]["depth"] < 1.0 < r["rmse_before"]["depth"]
     assert r["gap_shrink"] > 0.6 and r["unexplained_channels"]
     assert r["verdict"] and (out / "report.md").exists() and (out / "vehicle_updated.yaml").exists()
+
+
+SEBASTIAN = SLOCUM / "sebastian-2014-204-05-000.dbd"
+G2 = ZHOU.with_name("slocum_g2_shallow.yaml")
+
+
+def test_another_g2_with_its_trim_prior_widened_calibrates_the_trim(tmp_path, capsys):
+    """The G2 file is comet's glider; sebastian (2014) is another G2 whose trim it does not tell. With the
+    file's 1 mm battery-neutral prior the search named a −20° pitch sensor bias; with `--prior
+    battery_neutral_position_m=0.0127` (0.5 in) the trim is calibrated, +25 mm (0.435 ± 0.0007 m
+    measured), pitch RMSE 27.8° -> 2.6°, heading 102° -> 6.5°, and no sensor bias is named."""
+    out = tmp_path / "sebastian"
+    assert gap_main(["gap", "--measured", str(SEBASTIAN), "--vehicle", str(G2), "--out", str(out),
+                     "--calibrate", "auto", "--prior", "battery_neutral_position_m=0.0127", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    cal = r["calibration"]
+    assert cal["prior"]["battery_neutral_position_m"]["sd"] == 0.0127
+    assert 0.015 < cal["values"]["battery_neutral_position_m"] - 0.41034 < 0.035
+    assert [n["name"] for n in r["named_effects"]] == ["ocean_current"]
+    assert r["rmse_after"]["pitch"] < 0.15 * r["rmse_before"]["pitch"]
+    assert r["rmse_after"]["heading"] < 0.15 * r["rmse_before"]["heading"]
+
+
+@pytest.mark.parametrize("item, says", [("K_Q=1", "expected NAME=SD"), ("K_D0", "expected NAME=SD"),
+                                        ("K_D0=-1", "positive number"), ("K_D0=abc", "positive number")])
+def test_a_bad_prior_override_is_refused_with_the_option_named(tmp_path, capsys, item, says):
+    assert gap_main(["gap", "--measured", str(SEBASTIAN), "--vehicle", str(G2), "--out", str(tmp_path),
+                     "--prior", item]) != 0
+    err = capsys.readouterr().err
+    assert "--prior" in err and says in err

@@ -18,10 +18,12 @@ CACHE_HELP = ("folder of the Slocum sensor-list cache (.cac) files; default: the
 
 
 def _gap(args) -> int:
+    from ..priors import override_sd
     from ..vehicle import load_vehicle
     from . import report
     from .workflow import run_gap
     vehicle = load_vehicle(args.vehicle)
+    vehicle.priors = override_sd(vehicle.priors, args.prior)
     result = run_gap(args.measured, vehicle, args.calibrate,
                      show_progress=not args.json and sys.stderr.isatty(), cache_dir=args.cache_dir)
     out = report.write(result, args.out, title=f"Model-gap report: {vehicle.name}")
@@ -87,6 +89,9 @@ def add_subcommands(sub) -> None:
     p.add_argument("--out", required=True, help="directory for report.md, plots and vehicle_updated.yaml")
     p.add_argument("--calibrate", help=CALIBRATE_HELP)
     p.add_argument("--cache-dir", help=CACHE_HELP)
+    p.add_argument("--prior", action="append", metavar="NAME=SD",
+                   help="widen (or narrow) one prior of the vehicle file for this run: its 1σ in the "
+                        "parameter's unit, a fraction for a lognormal prior; repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gap)
     p = sub.add_parser("hindcast",

@@ -44,6 +44,7 @@ H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surfa
 # per output row: north, east, depth, roll, pitch, heading, speed through water, contact mode, horizontal
 # speed through water, its direction less the heading (rad), angle of attack (rad), depth rate (+ down)
 NOUT = 12
+ARITHMETIC = (ZeroDivisionError, FloatingPointError)      # the kernel's failures on a model it cannot fly
 O_SPEED, O_MODE, O_UH, O_DCHI, O_AOA, O_ZDOT = 6, 7, 8, 9, 10, 11
 DYNAMIC_CHANNELS = ("depth", "pitch", "roll", "heading", "speed")
 
@@ -437,7 +438,10 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
             ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P,
                               ctx.prof, ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE,
                               ctx.surf_zone, out)
-        except (ZeroDivisionError, FloatingPointError):       # a model that cannot be integrated at all
+        except (*ARITHMETIC, SystemError) as e:                               # a model that cannot be flown
+            # numba's parallel region hands a kernel's ZeroDivisionError on as a SystemError
+            if isinstance(e, SystemError) and not isinstance(e.__cause__, ARITHMETIC):
+                raise
             out[:] = np.nan
             ok = False
     ctx.evaluations += 1

@@ -1,8 +1,8 @@
-# written by glider-sim gap: unexplained residual on depth, heading, pitch, position, roll, surface_depth after naming pitch_sensor_bias: no effect in the library explains it (see residual_shape)
+# written by glider-sim gap: unexplained residual on depth, heading, pitch, roll, surface_depth after naming pitch_sensor_bias, ocean_current: no effect in the library explains it (see residual_shape)
 name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered
 reference_density_kgm3: 1024.0
-neutral_volume_m3: 0.07150767235627278
+neutral_volume_m3: 0.07160424519918977
 max_depth_m: 200.0
 hull:
   length_m: 2.0
@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - 0.0002161142486791297
-    - 0.0004237708707489332
+    - 0.00043622995048069296
+    - 0.0004986571087640108
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -28,7 +28,7 @@ masses:
   battery:
     mass_kg: 9.4
     neutral_position_m:
-    - 0.41039803551001325
+    - 0.4317927892211892
     - 0
     - 0
 added_mass:
@@ -40,22 +40,22 @@ added_mass:
   yaw_kgm2: 15.0
 hydrodynamics:
   K_D0: 8.7
-  K_D: 489.6687799595615
+  K_D: 537.2
   K_beta: -238.0
   K_L0: 0.0
-  K_L: 388.09443486461373
-  K_MR: -20.22309586067768
+  K_L: 385.8
+  K_MR: -20.0
   K_q1: -20.0
-  K_M0: -0.018661834612964126
-  K_M: -70.65757087105035
+  K_M0: 0.0
+  K_M: -70.8
   K_q2: -100.0
-  K_MY: 87.16208808955494
-  K_q3: -342.61647299221494
+  K_MY: 83.0
+  K_q3: -400.0
   K_pp: 0.5
   K_qq: 4.0
   K_rr: 4.0
 rudder:
-  area_m2: 0.012887098698980597
+  area_m2: 0.012
   aspect_ratio: 3.0
   position_m:
   - -1.0
@@ -110,9 +110,14 @@ actuators:
     deadband_deg: 2.0
 effects:
   hull_compressibility:
-    epsilon_per_pa: 5.105654954618356e-10
+    epsilon_per_pa: 5.0e-10
   pitch_sensor_bias:
-    deg: -19.999999998
+    deg: -2.3675049433105095
+  ocean_current:
+    shear_east_per_m: 0.0
+    shear_north_per_m: 0.0
+    east_mps: 0.39760033946167195
+    north_mps: -0.24103451983028024
 priors:
   K_D0:
     sd: 0.2

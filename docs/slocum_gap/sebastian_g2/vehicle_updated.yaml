@@ -1,8 +1,8 @@
-# written by glider-sim gap: unexplained residual on depth, heading, pitch, roll, surface_depth after naming pitch_sensor_bias: no effect in the library explains it (see residual_shape)
+# written by glider-sim gap: unexplained residual on depth, heading, pitch, roll, surface_depth after naming ocean_current: no effect in the library explains it (see residual_shape)
 name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered
 reference_density_kgm3: 1024.0
-neutral_volume_m3: 0.07152731507623569
+neutral_volume_m3: 0.07162078241418804
 max_depth_m: 200.0
 hull:
   length_m: 2.0
@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - 2.6014249460241555e-06
-    - 0.0003882105741070723
+    - -0.00011768465557411852
+    - 0.0012368530419722137
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -28,7 +28,7 @@ masses:
   battery:
     mass_kg: 9.4
     neutral_position_m:
-    - 0.41044048615959106
+    - 0.43515697136986414
     - 0
     - 0
 added_mass:
@@ -40,22 +40,22 @@ added_mass:
   yaw_kgm2: 15.0
 hydrodynamics:
   K_D0: 8.7
-  K_D: 525.6203989170373
-  K_beta: -222.3732567440564
+  K_D: 535.8743307951952
+  K_beta: -238.0
   K_L0: 0.0
-  K_L: 384.9777887613315
-  K_MR: -23.76157538988522
+  K_L: 397.69423471889513
+  K_MR: -20.0
   K_q1: -20.0
   K_M0: 0.0
-  K_M: -73.0788825177401
+  K_M: -70.8
   K_q2: -100.0
-  K_MY: 87.51816398365786
-  K_q3: -343.007698211755
+  K_MY: 63.99645066028042
+  K_q3: -400.0
   K_pp: 0.5
   K_qq: 4.0
   K_rr: 4.0
 rudder:
-  area_m2: 0.013485870407941115
+  area_m2: 0.012
   aspect_ratio: 3.0
   position_m:
   - -1.0
@@ -111,8 +111,11 @@ actuators:
 effects:
   hull_compressibility:
     epsilon_per_pa: 5.0e-10
-  pitch_sensor_bias:
-    deg: -19.999999998
+  ocean_current:
+    shear_east_per_m: 0.0
+    shear_north_per_m: 0.0
+    east_mps: -0.3794955230405123
+    north_mps: 0.058205467863231046
 priors:
   K_D0:
     sd: 0.2
