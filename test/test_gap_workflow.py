@@ -249,3 +249,25 @@ def test_compass_bias_resolution_from_the_dives_tracks():
     one_way = hc.PositionBasis(np.zeros((2, 2), int), tracks[[1, 1]], np.full(2, T), np.zeros(2),
                                tracks[[1, 1]], np.zeros(2, int), gps_sigma=5.0)
     assert one_way.compass_sd_deg() == math.inf
+
+
+def test_a_kernel_failure_in_the_parallel_region_is_a_model_not_flown(mission_csv, zhou, monkeypatch):
+    """numba's parallel region re-raises a kernel's ZeroDivisionError (cos θ = 0 in the Euler-angle
+    rates, a tumbling candidate) as a SystemError caused by it: that run is a model that cannot be flown
+    (NaN, ok False), as in the serial kernel; any other SystemError still propagates."""
+    m = load_measured(mission_csv, zhou)
+    ctx = hc.make_context(m, zhou, segment(m))
+
+    def kernel_fails(cause):
+        def run(*args):
+            try:
+                raise cause
+            except Exception as e:
+                raise SystemError("returned a result with an exception set") from e
+        return run
+    monkeypatch.setattr(hc, "_run_windows", kernel_fails(ZeroDivisionError("division by zero")))
+    run = hc.simulate(ctx, hc.model_spec(zhou, {}), ctx.windows)
+    assert not run.ok and np.all(np.isnan(run.out))
+    monkeypatch.setattr(hc, "_run_windows", kernel_fails(KeyError("x")))
+    with pytest.raises(SystemError):
+        hc.simulate(ctx, hc.model_spec(zhou, {}), ctx.windows)
