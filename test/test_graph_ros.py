@@ -1,4 +1,5 @@
 """The ROS 2 graph on real rclpy and Fast DDS (loopback): layout, robustness, lockstep runs, bags."""
+import contextlib
 import math
 import os
 import signal
@@ -57,14 +58,27 @@ class RosClient:
         self.rclpy.shutdown(context=self.ctx)
 
 
+def spawn(args: list, **kw) -> subprocess.Popen:
+    """A node process in its own process group (as a terminal starts it), so that `stop` reaches it and
+    anything it started (the ROS wheels' bootstrapper re-executes the interpreter)."""
+    return subprocess.Popen(args, start_new_session=True, **kw)
+
+
+def _signal_group(proc, sig) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, sig)
+
+
 def stop(proc):
+    """Ctrl-C to the process group, as a terminal sends it; SIGKILL to the group after 15 s."""
     if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+        _signal_group(proc, signal.SIGINT)
         try:
             proc.wait(15)
         except subprocess.TimeoutExpired:
-            proc.kill()
+            _signal_group(proc, signal.SIGKILL)
             proc.wait()
+    _signal_group(proc, signal.SIGKILL)           # nothing the node started outlives it
 
 
 # ---------------------------------------------------------------- ros2 run layout
@@ -91,8 +105,8 @@ def test_installed_executable_starts_a_node(tmp_path):
     exe = Path(sys.prefix) / "lib/glider_sim/pump_node"
     env = ros_env(41)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env["PATH"]
-    proc = subprocess.Popen([str(exe), "--ros-args", "-p", f"scenario:={YO}"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = spawn([str(exe), "--ros-args", "-p", f"scenario:={YO}"], env=env,
+                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     client = RosClient(41)
     try:
         assert client.spin(30, until=lambda: client.node.count_subscribers("/glider/pump/cmd") > 0)
@@ -110,9 +124,9 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
 
     from glider_msgs_py import convert, names
     domain = 42
-    proc = subprocess.Popen([sys.executable, "-m", "glider_sim.nodes.actuator_node", "pump", "--ros-args",
-                             "-p", f"scenario:={YO}"], env=ros_env(domain), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    proc = spawn([sys.executable, "-m", "glider_sim.nodes.actuator_node", "pump", "--ros-args",
+                  "-p", f"scenario:={YO}"], env=ros_env(domain), stdout=subprocess.PIPE,
+                 stderr=subprocess.STDOUT, text=True)
     client = RosClient(domain)
     qos = names.reliable_qos()
     joints = []
@@ -332,8 +346,8 @@ def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
     client.node.create_subscription(Imu, names.IMU, lambda m: got_imu.append(
         (m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)), qos)
     client.node.create_subscription(Float64, names.DEPTH, lambda m: got_depth.append(m.data), qos)
-    proc = subprocess.Popen([sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
-                             "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0"], env=ros_env(domain))
+    proc = spawn([sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
+                  "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0"], env=ros_env(domain))
     try:
         client.spin(120, until=lambda: len(got_imu) >= len(recorded) and len(got_depth) >= len(depths))
     finally:

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_graph_ros import ROOT, RosClient, ros_env, stop
+from test_graph_ros import ROOT, RosClient, ros_env, spawn, stop
 
 pytestmark = pytest.mark.ros
 MISSION = ROOT / "config/missions/virtual_mooring.yaml"
@@ -146,9 +146,9 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
                       .replace("autostart: true", "autostart: false")
                       .replace("wait_for_recorder: true", "wait_for_recorder: false"))
     env = ros_env(domain)
-    procs = [subprocess.Popen([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
-                               "--params-file", str(params)],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
+                    "--params-file", str(params)], env=env, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.STDOUT)
              for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
                                   ("actuator_node", ["roll_mass"]), ("mission_node", []),
                                   ("dynamics_node", []))]
