@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -30,8 +29,6 @@ from glider_sim.nodes.common import (
     vehicle_topic,
 )
 from glider_sim.nodes.readiness import publishers_matched
-
-MATCH_WAIT_S = 10.0     # at most this long (wall time) for the recorder's readers at the first tick
 
 
 class ActuatorNode(Node):
@@ -95,12 +92,8 @@ class ActuatorNode(Node):
             self.matched = self._matched()
             if not self.matched:
                 return                     # dynamics_node repeats the first /clock until all answer
-        if self.t == 0.0 and t > 0.0:
-            # the first tick: the recorder may have joined after this node answered /clock = 0
-            # (dynamics_node starts once it subscribes): wait until the writers have matched it too
-            deadline = time.monotonic() + MATCH_WAIT_S
-            while not self._matched() and time.monotonic() < deadline:
-                time.sleep(0.01)
+        # a reader that matches later (a recorder that joined after /clock = 0) still gets every message:
+        # the publishers are transient local with the whole record's history (names.recorded_qos)
         if self.t is not None and t > self.t:
             self.act.step(t - self.t, self.depth, self.pressure)
         self.t = t if self.t is None else max(self.t, t)
