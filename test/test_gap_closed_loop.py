@@ -60,3 +60,18 @@ def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):
     assert current["passes_any_channel"]
     assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
     assert result["named_effects"][0]["params"]["east_mps"] == pytest.approx(CURRENT_EAST_MPS, abs=0.005)
+
+
+def test_a_pump_bias_on_the_mooring_is_reported_with_its_equivalent(tmp_path):
+    """A hidden 30 cc pump bias, sensor-noise seed 3, logged at 10 s (a held-out run of
+    docs/gap_validation). It is ρgΔV ≡ Δm·g on this pump schedule: reported as ambiguous with
+    net_mass_error, nothing else named. The fit windows leave out the landings and lift-offs, where
+    the buoyancy moves the moment the hull leaves the seabed: with the lift-off windows in, the local
+    fit of the pump bias stalled at 0.1 cc and three wrong effects were named instead."""
+    rows, meta = generate_mission(MISSION, {"pump_volume_bias": {"cc": 30.0}}, seed=3, period_s=10.0)
+    csv = tmp_path / "mooring.csv"
+    write_table(csv, rows, meta)
+    result = run_gap(csv, load_mission(MISSION).scenario.vehicle)
+    assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
+    pairs = [{a["chosen"], *a["equivalent"]} for a in result["ambiguous"]]
+    assert pairs == [{"pump_volume_bias", "net_mass_error"}]

@@ -11,8 +11,9 @@ a false positive = anything else named; gap shrink as the workflow reports it.
 
 The hindcast changes behind these numbers (first-order hold of the logged actuators, per-run
 centring of the integrated channels) and the seabed lift-off fix were made looking at seed 0 of the
-clean case only; seeds 1.. are held out. The workflow's thresholds (IC_THRESHOLD, EXPLAIN_MIN,
-DETECT_SIGMA, RESOLUTION) were set on Slocum yos in earlier work and are not changed here.
+clean case only; seeds 1.. are held out, except the runs in LOOKED_AT. The workflow's thresholds
+(IC_THRESHOLD, EXPLAIN_MIN, DETECT_SIGMA, RESOLUTION) were set on Slocum yos in earlier work and are
+not changed here.
 
     PYTHONPATH=. python docs/gap_validation/closed_loop_study.py [--seeds 0,1,2] [--periods 10,4,1]
 writes docs/gap_validation/closed_loop.json and prints the table for the README.
@@ -45,6 +46,9 @@ HIDDEN = {
     "pump_volume_bias": {"pump_volume_bias": {"cc": 30.0}},
 }
 TUNING_SEEDS = (0,)
+# runs looked at while changing the workflow after the first held-out table: not held out any more
+# (the fit windows leave out landings and lift-offs, found on this run, 2026-12-18)
+LOOKED_AT = {("pump_volume_bias", 10.0, 3)}
 
 
 def one(case: str, period: float, seed: int, workdir: Path) -> dict:
@@ -57,7 +61,8 @@ def one(case: str, period: float, seed: int, workdir: Path) -> dict:
     current = next((n["params"] for n in result["named_effects"] if n["name"] == CARRIED), None)
     hidden = set(HIDDEN[case])
     ambiguous = [{a["chosen"], *a["equivalent"]} for a in result["ambiguous"]]
-    return {"case": case, "period_s": period, "seed": seed, "held_out": seed not in TUNING_SEEDS,
+    held_out = seed not in TUNING_SEEDS and (case, period, seed) not in LOOKED_AT
+    return {"case": case, "period_s": period, "seed": seed, "held_out": held_out,
             "named": named, "detected": hidden <= set(named) if hidden else None,
             "ambiguous": [sorted(a) for a in ambiguous],
             "ambiguous_hidden": bool(hidden) and any(hidden <= a for a in ambiguous),

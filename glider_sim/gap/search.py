@@ -117,8 +117,13 @@ class Evaluator:
         self.basis = hc.position_basis(ctx, self.full)
         w = ctx.windows
         finite = [bool(np.all(np.isfinite(self.full.out[sl]))) for sl in self.full.window_slices()]
-        # windows the reference model cannot fly (diverged) are left out of the fits
-        flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i]]
+        rest = [p == "rest" for p in w.phase] + [False]
+        lands = [rest[i - 1] or rest[i + 1] for i in range(len(w.phase))]     # (rest[-1] is the pad)
+        # windows the reference model cannot fly (diverged) are left out of the fits, and so are those
+        # where the glider lands on or lifts off the seabed (beside a measured rest): when the hull
+        # leaves the seabed depends discontinuously on the buoyancy, so a local fit there has no useful
+        # gradient (the full runs still judge them)
+        flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i] and not lands[i]]
         self.dropped_windows = sum(1 for i, p in enumerate(w.phase)
                                    if p in ("dive", "climb") and not finite[i])
         ref = hc.residuals(ctx, self.full, spec, 0.0)    # surface channel: from the full run (see residuals)
