@@ -75,3 +75,19 @@ def test_a_pump_bias_on_the_mooring_is_reported_with_its_equivalent(tmp_path):
     assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
     pairs = [{a["chosen"], *a["equivalent"]} for a in result["ambiguous"]]
     assert pairs == [{"pump_volume_bias", "net_mass_error"}]
+
+
+def test_the_slocum_mooring_names_its_current(tmp_path):
+    """The Slocum mooring (config/missions/slocum_mooring.yaml, 150 m seabed, wingtip roll control), clean,
+    logged at 10 s: one hindcast window per segment, every dive and climb beside a seabed rest, so the fit
+    keeps them. Its 0.10 m/s east current is named (0.1015, 0.0077 measured). The climbs are laterally
+    unstable open loop, so the hindcast's roll leaves the glider's within 20-40 s (even at 1 s logging)
+    and the verdict leaves depth, pitch and roll unexplained: a known limit (README)."""
+    mission = config_path("missions/slocum_mooring.yaml")
+    rows, meta = generate_mission(mission, {}, seed=0, period_s=10.0)
+    csv = tmp_path / "slocum.csv"
+    write_table(csv, rows, meta)
+    result = run_gap(csv, load_mission(mission).scenario.vehicle)
+    assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
+    current = result["named_effects"][0]["params"]
+    assert current["east_mps"] == pytest.approx(0.10, abs=0.005) and abs(current["north_mps"]) < 0.01

@@ -270,7 +270,8 @@ class Windows:
                        np.zeros(len(idx), bool))
 
     def rows(self) -> np.ndarray:
-        return np.concatenate([np.arange(s, s + n) for s, n in zip(self.starts, self.lengths)])
+        return np.concatenate([np.zeros(0, int)] + [np.arange(s, s + n)
+                                                    for s, n in zip(self.starts, self.lengths)])
 
 
 def make_windows(m: Measured, seg: Segments, window_s: float = WINDOW_S) -> Windows:

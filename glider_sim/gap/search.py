@@ -122,8 +122,10 @@ class Evaluator:
         # windows the reference model cannot fly (diverged) are left out of the fits, and so are those
         # where the glider lands on or lifts off the seabed (beside a measured rest): when the hull
         # leaves the seabed depends discontinuously on the buoyancy, so a local fit there has no useful
-        # gradient (the full runs still judge them)
-        flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i] and not lands[i]]
+        # gradient (the full runs still judge them), unless a phase has no other window (one per segment)
+        flying = [i for i, p in enumerate(w.phase) if p in ("dive", "climb") and finite[i]]
+        away = {w.phase[i] for i in flying if not lands[i]}
+        flying = [i for i in flying if not lands[i] or w.phase[i] not in away]
         self.dropped_windows = sum(1 for i, p in enumerate(w.phase)
                                    if p in ("dive", "climb") and not finite[i])
         ref = hc.residuals(ctx, self.full, spec, 0.0)    # surface channel: from the full run (see residuals)
