@@ -91,3 +91,18 @@ def test_the_slocum_mooring_names_its_current(tmp_path):
     assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
     current = result["named_effects"][0]["params"]
     assert current["east_mps"] == pytest.approx(0.10, abs=0.005) and abs(current["north_mps"]) < 0.01
+
+
+def test_an_effect_the_windows_outside_the_fit_do_not_confirm_is_not_named(tmp_path):
+    """Hidden compressibility 2e-11 /Pa, sensor-noise seed 1, logged at 4 s (a run of docs/gap_validation).
+    After the compressibility, a 0.0046 ± 0.0011 mm lateral CG offset passed on the fit windows (53 % of
+    the depth excess); on the windows the fit did not use it makes that excess 61 % worse (the
+    compressibility explains 100 % there too), so it is not named."""
+    rows, meta = generate_mission(MISSION, {"hull_compressibility": {"epsilon_per_pa": 2.0e-11}}, seed=1,
+                                  period_s=4.0)
+    csv = tmp_path / "mooring.csv"
+    write_table(csv, rows, meta)
+    result = run_gap(csv, load_mission(MISSION).scenario.vehicle)
+    assert {n["name"] for n in result["named_effects"]} == {"hull_compressibility", "ocean_current"}
+    eps = next(n for n in result["named_effects"] if n["name"] == "hull_compressibility")["params"]
+    assert eps["epsilon_per_pa"] == pytest.approx(2.0e-11, rel=0.05)

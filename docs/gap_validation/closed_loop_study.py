@@ -47,8 +47,10 @@ HIDDEN = {
 }
 TUNING_SEEDS = (0,)
 # runs looked at while changing the workflow after the first held-out table: not held out any more
-# (the fit windows leave out landings and lift-offs, found on this run, 2026-12-18)
-LOOKED_AT = {("pump_volume_bias", 10.0, 3)}
+# (2026-12-18: the fit windows leave out landings and lift-offs, found on the pump run; a named effect
+# must be confirmed on the windows outside the fit, found on the compressibility runs)
+LOOKED_AT = {("pump_volume_bias", 10.0, 3), ("hull_compressibility", 4.0, 1),
+             ("hull_compressibility", 1.0, 1)}
 
 
 def one(case: str, period: float, seed: int, workdir: Path) -> dict:

@@ -135,6 +135,7 @@ class Evaluator:
         step = max(1, int(math.ceil(dur.sum() / self.fit_budget_s))) if len(dur) else 1
         chosen = fit_subset(flying, [w.phase[i] for i in flying], step)
         self.fit_windows = w.subset(chosen)
+        self.fit_index = np.asarray(chosen, int)          # their indices among ctx.windows
         r0 = np.concatenate([[0], np.cumsum(w.lengths)])
         self.fit_init = np.array([self._full_state(r0[i]) for i in chosen]) if chosen else np.zeros((0, 12))
         self._cache.clear()

@@ -142,12 +142,13 @@ def search_library(ev: Evaluator, search: Search, obs: dict, floors: dict,
                               show_progress)
         found.log.append([{k: (v if k != "fit" else {"params": v.params[t["name"]], "nfev": v.nfev})
                            for k, v in t.items()} for t in trials])
-        good = sorted([t for t in trials if t["passes"]], key=lambda t: t["delta_ic"])
-        if not good:        # nothing explains the flight gap: the flight channels have priority, not a veto
-            good = sorted([t for t in trials if t["passes_any_channel"]], key=lambda t: t["delta_ic"])
-        if not good:
+        def best_passing(key):
+            ranked = sorted([t for t in trials if t[key]], key=lambda t: t["delta_ic"])
+            return next((t for t in ranked if confirmed_outside_fit(ev, found.effects, t, floors)), None)
+        # nothing explains the flight gap: the flight channels have priority, not a veto
+        best = best_passing("passes") or best_passing("passes_any_channel")
+        if best is None:
             break
-        best = good[0]
         alternatives = equivalent_alternatives(search, cur, trials, best)
         cand = CANDIDATE[best["name"]]
         found.accepted.append((cand, best, alternatives))
@@ -185,6 +186,29 @@ def search_round(search: Search, effects: dict, cur, gaps: list, todo: list, flo
             trials.append(judge(search, CANDIDATE[t["name"]], fit, *context))
     return trials + [dict(t, passes=False, passes_any_channel=False, screened_out=True)
                      for t in screened if t not in keep]
+
+
+def confirmed_outside_fit(ev: Evaluator, effects: dict, trial: dict, floors: dict) -> bool:
+    """Cross-validation of a passing candidate on the hindcast windows its fit did not use (a long record
+    is fitted on a subset): on the flight channels it explained, it must explain at least EXPLAIN_MIN of
+    their excess there too, in the full runs with and without it. An apparent explanation that comes
+    from the fit windows alone (a tiny change that a chaotic stretch, e.g. a near-neutral brake, turns
+    into a large one) does not carry over. Position-only candidates and records fitted whole pass."""
+    channels = [c for c, f in trial["explained"].items() if f >= EXPLAIN_MIN and c in hc.DYNAMIC_CHANNELS]
+    if not channels or len(ev.fit_index) == len(ev.ctx.windows.starts):
+        return True
+    before = ev.residuals(effects, full=True)
+    after = ev.residuals({**effects, **trial["fit"].params}, full=True)
+    trial["explained_outside_fit"] = {}
+    for c in channels:
+        outside = [~np.isin(r.window[c], ev.fit_index) for r in (before, after)]
+        if not outside[0].any():
+            continue
+        b, a = (float(np.nanmean(r.values[c][o] ** 2)) - floors[c] ** 2
+                for r, o in zip((before, after), outside))
+        trial["explained_outside_fit"][c] = 1.0 - max(a, 0.0) / b if b > 0 else 0.0
+    held = trial["explained_outside_fit"]
+    return not held or max(held.values()) >= EXPLAIN_MIN
 
 
 def judge(search: Search, cand, fit, cur_rss: dict, cur_excess: dict, gaps: list, floors: dict) -> dict:
