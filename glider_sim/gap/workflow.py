@@ -140,13 +140,14 @@ def search_library(ev: Evaluator, search: Search, obs: dict, floors: dict,
         todo = [c for c in CANDIDATES if c.name not in found.effects and obs[c.name] is None]
         trials = search_round(search, found.effects, cur, gaps, todo, floors, len(found.accepted) + 1,
                               show_progress)
-        found.log.append([{k: (v if k != "fit" else {"params": v.params[t["name"]], "nfev": v.nfev})
-                           for k, v in t.items()} for t in trials])
+
         def best_passing(key):
             ranked = sorted([t for t in trials if t[key]], key=lambda t: t["delta_ic"])
             return next((t for t in ranked if confirmed_outside_fit(ev, found.effects, t, floors)), None)
         # nothing explains the flight gap: the flight channels have priority, not a veto
         best = best_passing("passes") or best_passing("passes_any_channel")
+        found.log.append([{k: (v if k != "fit" else {"params": v.params[t["name"]], "nfev": v.nfev})
+                           for k, v in t.items()} for t in trials])     # with explained_outside_fit
         if best is None:
             break
         alternatives = equivalent_alternatives(search, cur, trials, best)
