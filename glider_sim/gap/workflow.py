@@ -207,6 +207,7 @@ def confirmed_outside_fit(ev: Evaluator, effects: dict, trial: dict, floors: dic
             continue
         b, a = (float(np.nanmean(r.values[c][o] ** 2)) - floors[c] ** 2
                 for r, o in zip((before, after), outside))
+        # no excess there at all: the fit windows' excess was local, so nothing confirms the candidate
         trial["explained_outside_fit"][c] = 1.0 - max(a, 0.0) / b if b > 0 else 0.0
     held = trial["explained_outside_fit"]
     return not held or max(held.values()) >= EXPLAIN_MIN
