@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 from typing import Callable
 
 from . import dynamics as dyn
-from .config import Section
+from .config import ConfigError, Section
 from .vehicle import HYDRO_INDEX
 
 K = dyn.Param
@@ -178,7 +178,6 @@ def override_sd(priors: dict[str, Prior], items: list[str] | None) -> dict[str, 
     """`--prior NAME=SD` (repeatable): the vehicle file's prior of NAME with a new spread SD (in the
     parameter's unit; a fraction for a lognormal prior), e.g. for another glider of the same class whose
     trim the file's own glider does not tell."""
-    from .config import ConfigError
     out = dict(priors)
     for item in items or ():
         name, sep, text = item.partition("=")
