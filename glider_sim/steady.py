@@ -128,3 +128,77 @@ def _describe(z, u_in, P, prof, dz, depth_m) -> SteadyResult:
         turn_direction=("starboard" if psidot > 0 else "port") if turning else None,
         lift_n=lift, drag_n=drag, net_buoyancy_n=float(-(R @ F)[2]),
         body_velocity_mps=(u, v, w), body_rates_radps=tuple(x[9:12]))
+
+
+@dataclass
+class Mode:
+    """An oscillatory mode of the linearised flight: eigenvalue σ ± iω."""
+    growth_per_s: float             # σ (> 0 grows)
+    frequency_rad_s: float          # ω
+    damping_ratio: float            # ζ = −σ/|λ|
+
+
+def least_damped_oscillation(vehicle: Vehicle, pump_cc: float, battery_mm: float,
+                             density: float | None = None, depth_m: float = 50.0,
+                             params: np.ndarray | None = None) -> Mode | None:
+    """The oscillatory mode with the smallest damping ratio of the steady glide at these settings (eigenvalues
+    of the 6-DOF equations linearised in φ, θ, u, v, w, p, q, r by central differences, scipy.differentiate;
+    position and heading are neutral), or None when every mode is real. RuntimeError as solve_steady."""
+    from scipy.differentiate import jacobian
+    rho = vehicle.reference_density if density is None else density
+    P = resolve_effects(vehicle).params if params is None else params
+    prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.Param.G])
+    steady = solve_steady(vehicle, pump_cc, battery_mm, density=rho, depth_m=depth_m, params=P)
+    x0 = np.zeros(12)
+    x0[2] = depth_m
+    x0[3], x0[4] = math.radians(steady.roll_deg), math.radians(steady.pitch_deg)
+    x0[6:9], x0[9:12] = steady.body_velocity_mps, steady.body_rates_radps
+    u_in = np.array(dyn.kernel_inputs(pump_cc, battery_mm))
+    idx = [3, 4, 6, 7, 8, 9, 10, 11]
+
+    def f(z):                                  # vectorised over trailing axes, as scipy.differentiate asks
+        out = np.empty(z.shape)
+        for k in np.ndindex(z.shape[1:]):
+            x = x0.copy()
+            x[idx] = z[(slice(None),) + k]
+            out[(slice(None),) + k] = dyn.rhs(0.0, x, u_in, P, prof, dz)[idx]
+        return out
+    J = jacobian(f, x0[idx], initial_step=1e-4).df
+    lam = np.linalg.eigvals(J)
+    lam = lam[lam.imag > 1e-9]
+    if not len(lam):
+        return None
+    zeta = -lam.real / np.abs(lam)
+    k = int(np.argmin(zeta))
+    return Mode(float(lam[k].real), float(lam[k].imag), float(zeta[k]))
+
+
+
+def flown_settings(vehicle: Vehicle, pitch_deg: float, depth_rate_mps: float, density: float | None = None,
+                   params: np.ndarray | None = None) -> tuple[float, float] | None:
+    """Pump (cc) and battery (mm) of the steady glide that pitches `pitch_deg` and descends at
+    `depth_rate_mps` (+ down): the measured flight in this vehicle's terms, whatever its trim and ballast
+    (scipy.optimize.least_squares within the actuators' travel widened by half of it either way); None if
+    that travel does not reach it within 0.1 deg and 1 % of the depth rate."""
+    from scipy.optimize import least_squares
+    if not (math.isfinite(pitch_deg) and math.isfinite(depth_rate_mps)):
+        return None
+    bounds = []
+    for name, unit, default in (("pump", "cc", 250.0), ("battery", "mm", 20.0)):
+        travel = vehicle.actuators.get(name, {})
+        lo, hi = float(travel.get(f"min_{unit}", -default)), float(travel.get(f"max_{unit}", default))
+        bounds.append((lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo)))
+    (p_lo, p_hi), (b_lo, b_hi) = bounds
+
+    def mismatch(z):
+        try:
+            r = solve_steady(vehicle, z[0], z[1], density=density, params=params)
+        except RuntimeError:
+            return np.array([1e3, 1e3])
+        return np.array([r.pitch_deg - pitch_deg, 100.0 * (r.vertical_speed_mps - depth_rate_mps)])
+    start = [0.5 * (p_hi if depth_rate_mps < 0.0 else p_lo), 0.5 * (b_lo + b_hi)]
+    sol = least_squares(mismatch, start, bounds=([p_lo, b_lo], [p_hi, b_hi]), x_scale=[50.0, 5.0],
+                        diff_step=1e-3)
+    if abs(sol.fun[0]) > 0.1 or abs(sol.fun[1]) > max(abs(depth_rate_mps), 0.01):
+        return None
+    return float(sol.x[0]), float(sol.x[1])

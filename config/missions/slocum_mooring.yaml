@@ -45,7 +45,9 @@ mission:
     # wingtip or roll-mass offset): the climb loop damps it through the filtered roll rate (kd)
     roll_climb: {kp: 0.3, ki: 0.01, kd: 1.0, derivative_filter_s: 3.0, out_min: -15.0, out_max: 15.0, rate_limit: 4.5,
                  deadband: 0.23}
-    heading: {kp: 0.5, ki: 0.0, out_min: -15.0, out_max: 15.0, rate_limit: 2.0, deadband: 0.2}
+    # roll demand within what the wingtips hold climbing: 10.1 deg at 10 deg, 11.7 deg at their 15 deg limit
+    # (glider-sim steady); a larger demand pins them, and the lightly damped climb mode then limit-cycles
+    heading: {kp: 0.5, ki: 0.0, out_min: -10.0, out_max: 10.0, rate_limit: 2.0, deadband: 0.2}
     turn_sign_dive: 1              # + wingtip rolls to starboard: diving it turns to starboard,
     turn_sign_climb: -1            # climbing to port (Zhou 2012 Table 2.6 spirals; glider-sim steady)
   limits:

@@ -44,6 +44,9 @@ H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surfa
 # per output row: north, east, depth, roll, pitch, heading, speed through water, contact mode, horizontal
 # speed through water, its direction less the heading (rad), angle of attack (rad), depth rate (+ down)
 NOUT = 12
+YAW_DAMPING = 0.2          # /s: the turn-rate observer's relaxation (_observe_turn_rate) ...
+TURN_WASHOUT_S = 15.0      # ... of the error's part faster than this washout
+TURN_SMOOTH_S = 10.0       # the measured heading rate is smoothed over this
 ARITHMETIC = (ZeroDivisionError, FloatingPointError)      # the kernel's failures on a model it cannot fly
 O_SPEED, O_MODE, O_UH, O_DCHI, O_AOA, O_ZDOT = 6, 7, 8, 9, 10, 11
 DYNAMIC_CHANNELS = ("depth", "pitch", "roll", "heading", "speed")
@@ -189,9 +192,32 @@ def _flight_outputs(x, mode, out_row):
     out_row[O_ZDOT] = R[2, 0] * x[6] + R[2, 1] * x[7] + R[2, 2] * x[8]
 
 
+@njit(cache=True)
+def _turn_rate(x):
+    """Euler heading rate ψ̇ = (q sinφ + r cosφ)/cosθ (Fossen 2011 Eq. 2.29)."""
+    return (x[10] * math.sin(x[3]) + x[11] * math.cos(x[3])) / math.cos(x[4])
+
+
+@njit(cache=True)
+def _observe_turn_rate(x, measured_rate, washed, gain, washout):
+    """Turn-rate observer with washout, as a yaw damper with washout (Stevens & Lewis 2003, Aircraft Control
+    and Simulation §4.7): the part of the turn-rate error ψ̇ − ψ̇_measured faster than the washout (the error
+    less its low-passed value `washed[0]`, updated by `washout`) is relaxed by `gain`, about the vertical
+    axis only, Δω = Δψ̇ (−sinθ, cosθ sinφ, cosθ cosφ) (Fossen 2011 Eq. 2.29), so that φ̇ and θ̇ are left as
+    they are. A steady turn-rate error passes the washout, so steady residuals are unchanged; a lightly
+    damped lateral oscillation that an onboard controller damped between the logged rows (which a replay of
+    the logged inputs cannot phase) is damped."""
+    error = _turn_rate(x) - measured_rate
+    washed[0] += washout * (error - washed[0])
+    d = -gain * (error - washed[0])
+    x[9] -= d * math.sin(x[4])
+    x[10] += d * math.cos(x[4]) * math.sin(x[3])
+    x[11] += d * math.cos(x[4]) * math.cos(x[3])
+
+
 @njit(cache=True, parallel=True)
 def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep, h_surf,
-                 surf_zone, out):
+                 surf_zone, turn_rate, yaw_gain, out):
     """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths).
     A chain (a window and the ones that continue it) runs in order; chains are independent, so they
     run in parallel (numba prange): a fit run's windows are all unchained."""
@@ -208,16 +234,17 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
     ok = np.ones(n, np.bool_)
     for g in prange(n):
         ok[g] = _run_chain(heads[g], heads[g + 1], x_init, chain, starts, lengths, first, t, U, P, prof,
-                           dz, sb_n, sb_e, sb_d, h_deep, h_surf, surf_zone, out)
+                           dz, sb_n, sb_e, sb_d, h_deep, h_surf, surf_zone, turn_rate, yaw_gain, out)
     return ok.all()
 
 
 @njit(cache=True)
 def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep,
-               h_surf, surf_zone, out):
+               h_surf, surf_zone, turn_rate, yaw_gain, out):
     """Windows w0..w1-1 in order, each continuing the previous one's state where chained."""
     x = np.zeros(12)
     info = np.zeros(dyn.NINFO)
+    washed = np.zeros(1)          # the observer's low-passed turn-rate error
     mode = dyn.FREE
     ok = True
     for w in range(w0, w1):
@@ -229,6 +256,7 @@ def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz,
         else:
             x[:] = x_init[w]
             mode = dyn.FREE
+            washed[0] = 0.0
         for k in range(lengths[w]):
             i = i0 + k
             out[r, 0:6] = x[0:6]
@@ -246,6 +274,11 @@ def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz,
                 u = U[i] + ((j + 0.5) / nsub) * (U[i + 1] - U[i])
                 mode = dyn.advance(x, mode, t[i] + j * dt / nsub, dt / nsub, h, u, P, prof, dz,
                                    sb_n, sb_e, sb_d, info)
+                if mode != dyn.RESTING and yaw_gain[i] > 0.0:
+                    # not below 0.35 m/s, where the flight's own yaw dynamics are weak
+                    gain = 0.0 if slow else 1.0 - math.exp(-yaw_gain[i] * dt / nsub)
+                    _observe_turn_rate(x, turn_rate[i], washed, gain,
+                                       1.0 - math.exp(-dt / nsub / TURN_WASHOUT_S))
             if (not np.all(np.isfinite(x)) or abs(x[3]) > 2.1 or abs(x[4]) > 1.5
                     or x[6] * x[6] + x[7] * x[7] + x[8] * x[8] > 9.0
                     or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
@@ -274,17 +307,30 @@ class Windows:
                                                     for s, n in zip(self.starts, self.lengths)])
 
 
+LIFTOFF_M = 1.0           # a flight after a seabed rest starts where the measured depth has risen this much
+
+
 def make_windows(m: Measured, seg: Segments, window_s: float = WINDOW_S) -> Windows:
     """Split every segment with data into windows of at most window_s, sharing boundary rows."""
     starts, lengths, phases, chain = [], [], [], []
     prev_end = -1
     per = max(2, int(round(window_s / m.dt)))
+    depth = _filled(m.col("depth_m"))
     for s in seg.segments:
         a, b = s.i0, s.i1              # rows a..b-1
         if b - a < 2:
             continue
         if a > 0 and prev_end == a - 1:
             a -= 1                      # share the boundary row with the previous segment
+        restart = False
+        if phases and phases[-1] == "rest" and prev_end == a:
+            lift = a + int(np.argmax(depth[a:b] < depth[a] - LIFTOFF_M))
+            if depth[lift] < depth[a] - LIFTOFF_M and lift < b - 2:
+                # the rest lasts until the measured lift-off, and the flight starts from the measured state
+                # there: a lift-off into a current starts tail first through the water, where the
+                # quasi-steady loads (Zhou 2012 §2.5.3) do not hold (see tail_first_rows)
+                lengths[-1] += lift - a
+                a, prev_end, restart = lift, lift, True
         k = a
         while k < b - 1:
             e = min(k + per, b - 1)
@@ -293,7 +339,8 @@ def make_windows(m: Measured, seg: Segments, window_s: float = WINDOW_S) -> Wind
             starts.append(k)
             lengths.append(e - k + 1)
             phases.append(s.phase)
-            chain.append(prev_end == k)
+            chain.append(prev_end == k and not restart)
+            restart = False
             prev_end = e
             k = e
     return Windows(np.array(starts, int), np.array(lengths, int), phases, np.array(chain, bool))
@@ -312,6 +359,8 @@ class Context:
     surf_zone: float
     depth_ref: np.ndarray          # measured depth, locally smoothed (window starts, reference rows)
     settled: np.ndarray            # rows whose actuators have been still for SETTLE_S (steady flight)
+    turn_rate: np.ndarray          # measured heading rate from row i to i + 1, rad/s (smoothed over 10 s)
+    yaw_gain: np.ndarray           # the turn-rate observer's gain at each row, 1/s (observed_phases)
     longitudinal: bool = False     # no battery position but pitch measured: steady longitudinal model
     evaluations: int = 0
     seconds_simulated: float = 0.0
@@ -336,14 +385,56 @@ def _nz(v: float) -> float:
     return float(v) if np.isfinite(v) else 0.0
 
 
+def _smoothed(v: np.ndarray, k: int = 5) -> np.ndarray:
+    return np.convolve(np.pad(v, (k // 2, k // 2), mode="edge"), np.ones(k) / k, mode="valid")
+
+
+def measured_turn_rate(m: Measured) -> np.ndarray:
+    """Heading rate between consecutive rows, rad/s (0 in the last row), from the unwrapped measured heading
+    smoothed over TURN_SMOOTH_S."""
+    if len(m.t) < 2:
+        return np.zeros(len(m.t))
+    k = int(round(TURN_SMOOTH_S / m.dt)) | 1
+    heading = _smoothed(np.unwrap(np.radians(_filled(m.col("heading_deg")))), k)
+    return np.append(np.diff(heading) / np.diff(m.t), 0.0)
+
+
+LIGHT_DAMPING = 0.1        # damping ratio below which a mode keeps > 53 % of its amplitude per period
+
+
+def observed_phases(m: Measured, vehicle: Vehicle, seg: Segments) -> set:
+    """Flight phases where the hindcast runs the turn-rate observer (_observe_turn_rate): those whose measured
+    glide (median pitch and depth rate), flown by this vehicle (glider_sim.steady.flown_settings: whatever
+    its trim and ballast), has a lightly damped oscillation (least_damped_oscillation, ζ < LIGHT_DAMPING).
+    An open-loop replay of inputs logged every few seconds cannot phase such a mode, which the onboard
+    controller damped; a well-damped flight needs no observer."""
+    from ..steady import flown_settings, least_damped_oscillation
+    out = set()
+    density = m.col("density_kgm3")
+    rate = np.gradient(_filled(m.col("depth_m")), m.t) if len(m.t) > 1 else np.zeros(len(m.t))
+    for phase in ("dive", "climb"):
+        rows = seg.phase == phase
+        pitch = m.col("pitch_deg")[rows]
+        if not np.isfinite(pitch).any():
+            continue
+        rho = float(np.nanmedian(density[rows])) if np.isfinite(density[rows]).any() else None
+        settings = flown_settings(vehicle, float(np.nanmedian(pitch)), float(np.median(rate[rows])), rho)
+        if settings is None:            # this vehicle cannot fly the measured glide: nothing to linearise
+            continue
+        mode = least_damped_oscillation(vehicle, *settings, density=rho)
+        if mode is not None and mode.damping_ratio < LIGHT_DAMPING:
+            out.add(phase)
+    return out
+
+
 def make_context(m: Measured, vehicle: Vehicle, seg: Segments, window_s: float = WINDOW_S) -> Context:
-    depth = _filled(m.col("depth_m"))
-    k = 5
-    ref = np.convolve(np.pad(depth, (k // 2, k // 2), mode="edge"), np.ones(k) / k, mode="valid")
-    max_depth = max(float(np.nanmax(depth)) * 1.25 + 50.0, 100.0)
+    ref = _smoothed(_filled(m.col("depth_m")))
+    max_depth = max(float(np.nanmax(ref)) * 1.25 + 50.0, 100.0)
     prof, dz = environment_profile(m, vehicle, max_depth)
+    observed = np.isin(seg.phase, list(observed_phases(m, vehicle, seg))) & m.has("heading_deg")
     return Context(m, vehicle, seg, make_windows(m, seg, window_s), prof, dz, seabed_depth(m),
-                   vehicle.length_m + 2.0, ref, settled_rows(m),
+                   vehicle.length_m + 2.0, ref, settled_rows(m), measured_turn_rate(m),
+                   np.where(observed, YAW_DAMPING, 0.0),
                    longitudinal=not m.has("battery_mm") and m.has("pitch_deg"))
 
 
@@ -438,7 +529,7 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
         try:
             ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P,
                               ctx.prof, ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE,
-                              ctx.surf_zone, out)
+                              ctx.surf_zone, ctx.turn_rate, ctx.yaw_gain, out)
         except (*ARITHMETIC, SystemError) as e:                               # a model that cannot be flown
             # numba's parallel region hands a kernel's ZeroDivisionError on as a SystemError
             if isinstance(e, SystemError) and not isinstance(e.__cause__, ARITHMETIC):
