@@ -5,9 +5,10 @@ Tsukuyomi.
 """
 import math
 
+import numpy as np
 import pytest
 
-from glider_sim.steady import solve_steady
+from glider_sim.steady import flown_settings, least_damped_oscillation, solve_steady
 
 
 def rel(x, target, tol):
@@ -109,3 +110,55 @@ def test_wingtip_deflection_rolls_and_turns(zhou):
     # antisymmetric: -10° mirrors +10°
     minus = solve_steady(zhou, -233.0, 8.5, wingtip_deg=-10.0)
     assert minus.roll_deg == pytest.approx(-rolls[1], abs=1e-6)
+
+
+# ---------------------------------------------------------------- modes of the linearised flight
+def _roll_after_a_kick(vehicle, pump_cc, battery_mm, seconds=150.0):
+    """Roll (rad) of the full 6-DOF equations integrated from the steady glide with a 1 deg roll kick."""
+    from scipy.integrate import solve_ivp
+
+    from glider_sim import dynamics as dyn
+    from glider_sim.effects import resolve_effects
+    from glider_sim.steady import uniform_profile
+    P = resolve_effects(vehicle).params
+    prof, dz = uniform_profile(vehicle.reference_density, max_depth_m=500.0, g=P[dyn.Param.G])
+    r = solve_steady(vehicle, pump_cc, battery_mm)
+    x0 = [0.0, 0.0, 250.0, math.radians(r.roll_deg + 1.0), math.radians(r.pitch_deg), 0.0,
+          *r.body_velocity_mps, *r.body_rates_radps]
+    u_in = np.array(dyn.kernel_inputs(pump_cc, battery_mm))
+    t = np.arange(0.0, seconds, 0.1)
+    sol = solve_ivp(lambda _, x: dyn.rhs(0.0, x, u_in, P, prof, dz), (0.0, seconds), x0, t_eval=t,
+                    rtol=1e-9, atol=1e-12)
+    return t, sol.y[3] - math.radians(r.roll_deg)
+
+
+def test_zhou_climb_has_a_lightly_damped_lateral_oscillation_as_a_free_flight_shows(zhou):
+    """The linearised climb's least-damped mode against the integrated equations: after a roll kick the roll
+    oscillates with the mode's period and grows by exp(σT) per period (the other modes have died out)."""
+    mode = least_damped_oscillation(zhou, 233.0, -6.2)
+    assert mode.damping_ratio < 0.0 and mode.frequency_rad_s == pytest.approx(0.69, abs=0.01)
+    t, roll = _roll_after_a_kick(zhou, 233.0, -6.2)
+    late = t > 40.0
+    peaks = [i for i in np.flatnonzero(late)[1:-1] if roll[i] > roll[i - 1] and roll[i] >= roll[i + 1]]
+    periods = np.diff(t[peaks])
+    assert np.allclose(periods, 2 * math.pi / mode.frequency_rad_s, rtol=0.02), periods
+    growth = np.log(roll[peaks[-1]] / roll[peaks[0]]) / (t[peaks[-1]] - t[peaks[0]])
+    assert growth == pytest.approx(mode.growth_per_s, abs=0.002)
+
+
+def test_zhou_dive_and_tsukuyomi_glides_are_well_damped(zhou, tsukuyomi):
+    """Zhou's dive mode keeps exp(−2πζ/√(1−ζ²)) < 10 % per period; Tsukuyomi's glide modes are all real
+    (a free flight after a roll kick decays without a second overshoot)."""
+    assert least_damped_oscillation(zhou, -233.0, 6.2).damping_ratio > 0.35
+    assert least_damped_oscillation(tsukuyomi, 1000.0, -12.0) is None
+    t, roll = _roll_after_a_kick(tsukuyomi, 1000.0, -12.0, seconds=300.0)
+    assert np.sum(np.diff(np.sign(roll[t > 1.0])) != 0) <= 1
+
+
+def test_flown_settings_recover_the_actuators_of_a_steady_glide(zhou):
+    """The settings that fly a steady glide's pitch and depth rate are that glide's (round trip)."""
+    for pump, battery in ((233.0, -6.2), (-233.0, 6.2), (-150.0, 3.0)):
+        r = solve_steady(zhou, pump, battery)
+        found = flown_settings(zhou, r.pitch_deg, r.vertical_speed_mps)
+        assert found[0] == pytest.approx(pump, abs=1.0) and found[1] == pytest.approx(battery, abs=0.05)
+    assert flown_settings(zhou, 60.0, -2.0) is None            # no glide this vehicle can fly

@@ -1,8 +1,8 @@
 """The model-gap workflow on closed-loop mission data: the default virtual mooring (Tsukuyomi, 2 cycles to
-a 3000 m seabed) flown by glider_control with the controller in the loop, logged as `glider-sim mission
---table` writes it (a row every 1, 4 or 10 s plus every GPS fix), with realistic sensor noise. Nothing
-is hidden in the vehicle; the environment carries a uniform 0.15 m/s east current, the one effect the
-data really hold."""
+a 3000 m seabed) and the Slocum mooring (150 m), flown by glider_control with the controller in the loop,
+logged as `glider-sim mission --table` writes it (a row every 1, 4 or 10 s plus every GPS fix), with
+realistic sensor noise. The environment carries a uniform current (0.15 and 0.10 m/s east), an effect
+the data really hold."""
 import pytest
 
 from glider_control.config import load_mission
@@ -44,6 +44,8 @@ def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_tab
     # both dives fly west through the water, back to the mooring: a compass bias would be a cross current
     # (the smallest separable bias is ~29°, the library detects from 15°), and the report says so
     assert "fly one way" in result["not_testable"]["compass_bias"]
+    # Tsukuyomi's glide modes are all real (test_core_steady): the hindcast runs no turn-rate observer
+    assert not result["_ctx"].yaw_gain.any()
 
 
 def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):
@@ -77,20 +79,27 @@ def test_a_pump_bias_on_the_mooring_is_reported_with_its_equivalent(tmp_path):
     assert pairs == [{"pump_volume_bias", "net_mass_error"}]
 
 
-def test_the_slocum_mooring_names_its_current(tmp_path):
+@pytest.mark.parametrize("period_s", [10.0, 1.0])
+def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     """The Slocum mooring (config/missions/slocum_mooring.yaml, 150 m seabed, wingtip roll control), clean,
-    logged at 10 s: one hindcast window per segment, every dive and climb beside a seabed rest, so the fit
-    keeps them. Its 0.10 m/s east current is named (0.1015, 0.0077 measured). The climbs are laterally
-    unstable open loop, so the hindcast's roll leaves the glider's within 20-40 s (even at 1 s logging)
-    and the verdict leaves depth, pitch and roll unexplained: a known limit (README)."""
+    seed 0. Its climbs have a lightly damped lateral mode (σ = +0.007/s, 9.1 s period: test_core_steady)
+    that the onboard roll loop damps between the logged rows; an open-loop replay left the climb roll
+    2-10 deg off (verdict: depth, pitch and roll unexplained, gap shrink -3.4 at 10 s). With the turn-rate
+    observer in the climbs and each flight after a seabed rest started at the measured lift-off, only the
+    0.10 m/s east current is named (0.1027 m/s measured at 10 s) and no channel is left unexplained:
+    roll 0.153 deg against its 0.15 deg floor at 10 s, 0.146 at 1 s."""
     mission = config_path("missions/slocum_mooring.yaml")
-    rows, meta = generate_mission(mission, {}, seed=0, period_s=10.0)
+    rows, meta = generate_mission(mission, {}, seed=0, period_s=period_s)
     csv = tmp_path / "slocum.csv"
     write_table(csv, rows, meta)
     result = run_gap(csv, load_mission(mission).scenario.vehicle)
-    assert [n["name"] for n in result["named_effects"]] == ["ocean_current"]
+    assert result["verdict"] == "named ocean_current"
     current = result["named_effects"][0]["params"]
-    assert current["east_mps"] == pytest.approx(0.10, abs=0.005) and abs(current["north_mps"]) < 0.01
+    assert current["east_mps"] == pytest.approx(0.10, abs=0.005) and abs(current["north_mps"]) < 0.015
+    ctx = result["_ctx"]
+    assert set(ctx.seg.phase[ctx.yaw_gain > 0]) == {"climb"}
+    assert result["rmse_after"]["roll"] < 1.2 * result["noise_floor"]["roll"]
+    assert result["gap_shrink"] > 0.9
 
 
 def test_an_effect_the_windows_outside_the_fit_do_not_confirm_is_not_named(tmp_path):

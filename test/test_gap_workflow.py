@@ -271,3 +271,26 @@ def test_a_kernel_failure_in_the_parallel_region_is_a_model_not_flown(mission_cs
     monkeypatch.setattr(hc, "_run_windows", kernel_fails(KeyError("x")))
     with pytest.raises(SystemError):
         hc.simulate(ctx, hc.model_spec(zhou, {}), ctx.windows)
+
+
+def test_the_turn_rate_observer_turns_about_the_vertical_only():
+    """_observe_turn_rate changes the body rates along the earth vertical (Fossen 2011 Eq. 2.29): the
+    heading rate moves by the gain times the error less its washed-out part, and the roll and pitch rates
+    φ̇ = p + (q sinφ + r cosφ) tanθ, θ̇ = q cosφ − r sinφ stay as they were."""
+    x = np.zeros(12)
+    x[3], x[4] = math.radians(12.0), math.radians(23.0)
+    x[9:12] = 0.01, -0.02, 0.03
+
+    def rates(x):
+        phi, theta, (p, q, r) = x[3], x[4], x[9:12]
+        return (p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta),
+                q * math.cos(phi) - r * math.sin(phi), hc._turn_rate(x))
+    before = rates(x)
+    washed = np.array([0.004])
+    measured = 0.01
+    error = before[2] - measured
+    hc._observe_turn_rate(x, measured, washed, 0.3, 0.1)
+    assert washed[0] == pytest.approx(0.004 + 0.1 * (error - 0.004))
+    after = rates(x)
+    assert after[0] == pytest.approx(before[0], abs=1e-12) and after[1] == pytest.approx(before[1], abs=1e-12)
+    assert after[2] - before[2] == pytest.approx(-0.3 * (error - washed[0]))

@@ -6,7 +6,13 @@ position and seabed contact carry over; depth and heading are re-set from the me
 window start, which starts no transient since neither enters the forces). A *fit run* simulates only
 a subset of windows, each started from a reference full run's state at that row with the measured
 depth and heading; its first `burn_in_s` is left out of the residuals so that a candidate's new
-equilibrium has settled.
+equilibrium has settled. A flight after a seabed rest starts unchained, from the measured state at the
+measured lift-off (LIFTOFF_M).
+
+In a flight phase whose glide has a lightly damped oscillation (observed_phases), a turn-rate observer
+with washout (_observe_turn_rate) damps the model's oscillation toward the measured heading rate: the
+onboard controller damped it between the logged rows, which an open-loop replay cannot phase. Its
+washout passes a steady turn-rate error, so the steady residuals keep their meaning.
 
 Residual channels (model − measured, all in reading space):
   depth          depth change since the window's reference row, less its window mean (the start
@@ -44,8 +50,10 @@ H_DEEP, H_SURFACE = 2.0, 0.5   # kernel substeps: deep and fast / near the surfa
 # per output row: north, east, depth, roll, pitch, heading, speed through water, contact mode, horizontal
 # speed through water, its direction less the heading (rad), angle of attack (rad), depth rate (+ down)
 NOUT = 12
-YAW_DAMPING = 0.2          # /s: the turn-rate observer's relaxation (_observe_turn_rate) ...
-TURN_WASHOUT_S = 15.0      # ... of the error's part faster than this washout
+# the turn-rate observer's relaxation (/s) and washout (s): on Zhou's linearised climb they damp the 9 s
+# oscillation (σ +0.007/s -> the glide's own slowest mode, -0.065/s)
+YAW_DAMPING = 0.2
+TURN_WASHOUT_S = 15.0
 TURN_SMOOTH_S = 10.0       # the measured heading rate is smoothed over this
 ARITHMETIC = (ZeroDivisionError, FloatingPointError)      # the kernel's failures on a model it cannot fly
 O_SPEED, O_MODE, O_UH, O_DCHI, O_AOA, O_ZDOT = 6, 7, 8, 9, 10, 11
@@ -399,7 +407,9 @@ def measured_turn_rate(m: Measured) -> np.ndarray:
     return np.append(np.diff(heading) / np.diff(m.t), 0.0)
 
 
-LIGHT_DAMPING = 0.1        # damping ratio below which a mode keeps > 53 % of its amplitude per period
+# damping ratio below which a mode keeps > 53 % of its amplitude per period: Zhou's climb has -0.01; every
+# other glide seen has >= 0.26 (Zhou's dive, the G2 on comet 2019 and the 2014 files), Tsukuyomi none
+LIGHT_DAMPING = 0.1
 
 
 def observed_phases(m: Measured, vehicle: Vehicle, seg: Segments) -> set:
