@@ -87,7 +87,7 @@ def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     2-10 deg off (verdict: depth, pitch and roll unexplained, gap shrink -3.4 at 10 s). With the turn-rate
     observer in the climbs and each flight after a seabed rest started at the measured lift-off, only the
     0.10 m/s east current is named (0.1027 m/s measured at 10 s) and no channel is left unexplained:
-    roll 0.153 deg against its 0.15 deg floor at 10 s, 0.146 at 1 s."""
+    roll 0.153 deg against its 0.15 deg floor at 10 s, 0.129 at 1 s."""
     mission = config_path("missions/slocum_mooring.yaml")
     rows, meta = generate_mission(mission, {}, seed=0, period_s=period_s)
     csv = tmp_path / "slocum.csv"
