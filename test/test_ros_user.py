@@ -120,7 +120,8 @@ def test_the_readme_command_lines_start_a_paused_mission_change_the_circle_and_r
             parameters=[Parameter("watch_circle_radius_m", value=2000.0).to_parameter_msg()]))
         assert reply.results[0].successful
         assert _call(client, start, Trigger.Request()).success
-        assert client.spin(120, until=lambda: "DIVE" in early), early
+        assert client.spin(120, until=lambda: "DIVE" in early), \
+            (early, terminal.log("mission_node")[-3000:], terminal.log("dynamics_node")[-3000:])
         late = _latched_states(client)                             # a late `ros2 topic echo`
         assert client.spin(10, until=lambda: late and late[-1] == "DIVE"), late   # at once, newest last
         assert late == ["IDLE", "PRE_DIVE", "DIVE"]
