@@ -173,7 +173,6 @@ def least_damped_oscillation(vehicle: Vehicle, pump_cc: float, battery_mm: float
     return Mode(float(lam[k].real), float(lam[k].imag), float(zeta[k]))
 
 
-
 def flown_settings(vehicle: Vehicle, pitch_deg: float, depth_rate_mps: float, density: float | None = None,
                    params: np.ndarray | None = None) -> tuple[float, float] | None:
     """Pump (cc) and battery (mm) of the steady glide that pitches `pitch_deg` and descends at
