@@ -74,6 +74,10 @@ class ModelSpec:
     current_en: tuple = (0.0, 0.0, 0.0, 0.0)      # east, north, shear east, shear north
     wingtip_smooth: bool = False                  # missed steps as the mean loss (1 − f) per step
     pitch_drives: bool = False                    # longitudinal model: the true pitch drives the glide
+    # input histories the log cannot tell apart (search.input_history_spread): the missed-pulse
+    # accumulator's value at the start, and the inputs read this fraction of a logging interval later
+    wingtip_phase: float = 0.0
+    input_shift: float = 0.0
 
     @property
     def dynamic_key(self) -> tuple:
@@ -81,7 +85,8 @@ class ModelSpec:
         P = self.P.copy()
         P[[dyn.Param.CUR_E, dyn.Param.CUR_N, dyn.Param.SHEAR_E, dyn.Param.SHEAR_N]] = 0.0
         return (P.tobytes(), self.pump_offset_cc, self.battery_offset_mm, self.wingtip_loss,
-                self.wingtip_smooth, self.pitch_bias_deg if self.pitch_drives else 0.0)
+                self.wingtip_smooth, self.pitch_bias_deg if self.pitch_drives else 0.0, self.wingtip_phase,
+                self.input_shift)
 
 
 def model_spec(vehicle: Vehicle, effects: dict, calibration: dict | None = None) -> ModelSpec:
@@ -151,25 +156,31 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
         if spec.wingtip_smooth:        # differentiable mean: every step keeps (1 − f) of its travel
             wing = wing[0] + (1.0 - spec.wingtip_loss) * (wing - wing[0])
         else:
-            wing = wingtip_true(wing, spec.wingtip_loss, vehicle.actuators["wingtip"]["step_deg"])
+            wing = wingtip_true(wing, spec.wingtip_loss, vehicle.actuators["wingtip"]["step_deg"],
+                                spec.wingtip_phase)
     lateral_battery = vehicle.roll_mass is None        # the 'roll_mass' actuator moves the battery sideways
     U = np.column_stack(np.broadcast_arrays(*dyn.kernel_inputs(
         pump + spec.pump_offset_cc, batt + spec.battery_offset_mm,
         battery_y_mm=roll_mass if lateral_battery else 0.0,
         roll_mass_mm=0.0 if lateral_battery else roll_mass,
         wingtip_deg=wing, rudder_deg=rudder)))
+    if spec.input_shift:             # every actuator moved that fraction of a logging interval later
+        t = m.t - m.t[0]
+        later = np.clip(t - spec.input_shift * m.dt, 0.0, t[-1])
+        U = np.column_stack([np.interp(later, t, U[:, k]) for k in range(U.shape[1])])
     return U
 
 
-def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float) -> np.ndarray:
+def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float, phase: float = 0.0) -> np.ndarray:
     """True wingtip deflection from the reported step count, replaying the stepper's deterministic
     missed-pulse accumulator (glider_sim.actuators.WingtipStepper): each executed pulse adds f, and each
-    time the sum reaches 1 a pulse is lost; the true position starts at the reported one."""
+    time the sum reaches 1 a pulse is lost; the true position starts at the reported one, the
+    accumulator at `phase` (in [0, 1))."""
     steps = np.round(reported / step_deg).astype(np.int64)
     delta = np.diff(steps)
     moves = np.flatnonzero(delta)
     change = np.zeros(len(steps))
-    acc = 0.0
+    acc = phase
     for i in moves:
         done = int(abs(delta[i]))
         acc += fraction * done

@@ -12,7 +12,8 @@ from . import hindcast as hc
 
 PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before",
                "gap_after", "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before",
-               "diverged_fraction_after", "noise_floor", "units", "calibration", "updated_vehicle", "verdict",
+               "diverged_fraction_after", "noise_floor", "input_history_spread", "gap_floor", "units",
+               "calibration", "updated_vehicle", "verdict",
                "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable",
                "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds",
                "locate_before", "locate_after")
@@ -96,12 +97,19 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     else:
         L += ["None.", ""]
     L += ["## Gap before and after", "",
-          "| channel | floor | RMSE before | RMSE after | gap shrink |", "|---|---|---|---|---|"]
+          "| channel | noise floor | with input spread, before / after | RMSE before | RMSE after "
+          "| gap shrink |",
+          "|---|---|---|---|---|---|"]
+    gf = r["gap_floor"]
     for c, v in r["rmse_before"].items():
         s = r["gap_shrink_per_channel"].get(c)
-        L.append(f"| {c} [{U.get(c, '')}] | {_fmt(r['noise_floor'].get(c))} | {_fmt(v)} | "
-                 f"{_fmt(r['rmse_after'].get(c))} | {'–' if s is None else f'{100 * s:.0f}%'} |")
-    L += ["", f"Total gap shrink (RMS above the floor, in floor units, over all channels): "
+        L.append(f"| {c} [{U.get(c, '')}] | {_fmt(r['noise_floor'].get(c))} | {_fmt(gf['before'].get(c))} / "
+                 f"{_fmt(gf['after'].get(c))} | {_fmt(v)} | {_fmt(r['rmse_after'].get(c))} | "
+                 f"{'–' if s is None else f'{100 * s:.0f}%'} |")
+    L += ["", "A gap is the RMS above the noise floor and the model's input spread in quadrature (the spread "
+              "of its replay over the input histories the log cannot tell apart: when between two rows an "
+              "actuator moved, and a stepper's missed-pulse phase).",
+          "", f"Total gap shrink (RMS above that floor, in noise-floor units, over all channels): "
               f"**{100 * r['gap_shrink']:.0f}%**.", ""]
     if r["diverged_fraction_before"] or r["diverged_fraction_after"]:
         L += [f"Hindcast rows lost to a diverging model (window abandoned, RMSE over the rest): before "

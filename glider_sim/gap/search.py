@@ -243,6 +243,48 @@ def noise_floor(ctx: hc.Context, res: hc.Residuals | None = None, basis=None) ->
     return {c: max(est.get(c, 0.0), hf.get(c, 0.0), resolution[c]) for c in resolution}
 
 
+TIMING_SD = 1.0 / math.sqrt(12.0)        # a move's time within its logging interval, uniform: σ = Δt/√12
+WINGTIP_PHASES = (0.0, 0.2, 0.4, 0.6, 0.8)
+
+
+def input_history_spread(ev: Evaluator, effects: dict) -> dict:
+    """Per-channel RMS spread of the full hindcast of `effects` over input histories that the log cannot
+    tell apart. The actuators move between the logged rows (DESIGN.md §measured data: rows every 1-10 s):
+    a move's time within its interval is uncertain by Δt/√12, propagated to first order by two runs
+    with the inputs read ±Δt/√12 late, spread |r₊ − r₋|/2. With missed wingtip steps, which pulses are
+    lost depends on the stepper's accumulator, which the log never shows (it starts unknown, and a
+    reversal between two rows moves it without changing the net count): the spread over
+    WINGTIP_PHASES. The two add in quadrature."""
+    ctx = ev.ctx
+    base = ev.spec(effects)
+
+    def values(**change):
+        spec = ev.spec(effects)
+        for k, v in change.items():
+            setattr(spec, k, v)
+        run = ev.full_run(spec)
+        res = hc.residuals(ctx, run, spec, 0.0, hc.position_basis(ctx, run))
+        return {c: res.values[c] for c in hc.DYNAMIC_CHANNELS if c in res.values}
+
+    def rms(v):
+        v = v[np.isfinite(v)]
+        return float(np.sqrt(np.mean(v ** 2))) if len(v) else 0.0
+    early, late = values(input_shift=-TIMING_SD), values(input_shift=TIMING_SD)
+    var = {c: rms(0.5 * (late[c] - early[c])) ** 2 for c in early
+           if c in late and len(late[c]) == len(early[c])}
+    if base.wingtip_loss > 0.0 and not base.wingtip_smooth:
+        members = [values(wingtip_phase=a) for a in WINGTIP_PHASES]
+        for c in var:
+            if all(len(mb.get(c, ())) == len(early[c]) for mb in members):
+                var[c] += rms(np.nanstd(np.array([mb[c] for mb in members]), axis=0)) ** 2
+    return {c: math.sqrt(v) for c, v in var.items()}
+
+
+def with_spread(floors: dict, spread: dict) -> dict:
+    """The floor of a model's gap: its noise floor and its input-history spread in quadrature."""
+    return {c: math.hypot(f, spread.get(c, 0.0)) for c, f in floors.items()}
+
+
 def effective_n(res: hc.Residuals, ctx: hc.Context) -> dict:
     """Independent pieces per channel: distinct windows it has rows in (position: two per dive)."""
     win_of_row = np.zeros(len(ctx.m.t), int)
@@ -333,9 +375,9 @@ class Search:
             out[c] = math.sqrt(self.n_eff[c] / self.n_rows[c]) / rms
         return out
 
-    def gap_channels(self, res: hc.Residuals) -> list:
-        rms = res.rmse()
-        return [c for c in self.channels if rms.get(c, 0.0) > GAP_FACTOR * self.floors[c]]
+    def gap_channels(self, res: hc.Residuals, floors: dict | None = None) -> list:
+        rms, floors = res.rmse(), floors or self.floors
+        return [c for c in self.channels if rms.get(c, 0.0) > GAP_FACTOR * floors[c]]
 
     def excess(self, res: hc.Residuals) -> dict:
         rms = res.rmse()

@@ -28,9 +28,11 @@ from .search import (
     UNITS,
     Evaluator,
     Search,
+    input_history_spread,
     noise_floor,
     observable,
     progress,
+    with_spread,
 )
 from .segment import segment
 
@@ -66,6 +68,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     ev = Evaluator(ctx)                                                               # 2. hindcast
     res_input = ev.residuals({}, full=True)
     run_input = ev.last_full_run
+    spread_before = input_history_spread(ev, {})
     calibration = calibrate(ev, names, noise_floor(ctx), show_progress)              # 3. calibrate
     # the floor's high-frequency part comes from the baseline the search starts from
     floors = noise_floor(ctx, ev.residuals({}, full=True) if names else res_input, ev.basis)
@@ -77,8 +80,12 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     res_after = ev.residuals(found.effects, full=True)
     run_after = ev.last_full_run
     before, after = res_input.rmse(), res_after.rmse()
-    gap_b, gap_a = gap_size(before, floors), gap_size(after, floors)
-    remaining = search.gap_channels(res_after)
+    # a gap is what lies above the floor and the spread of the model's replay over the input histories
+    # the log admits (the search itself judges against the noise floor alone)
+    spread_after = input_history_spread(ev, found.effects)
+    floor_b, floor_a = with_spread(floors, spread_before), with_spread(floors, spread_after)
+    gap_b, gap_a = gap_size(before, floor_b), gap_size(after, floor_a)
+    remaining = search.gap_channels(res_after, floor_a)
     named = named_effects(found.accepted)
     return {                                                                          # 4. locate, 6. report
         "named_effects": named, "rmse_before": before, "rmse_after": after,
@@ -88,11 +95,12 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "diverged_fraction_after": res_after.diverged_fraction(),
         "gap_shrink_per_channel": {c: (1.0 - gap_a.get(c, 0.0) / g if g > 0 else None)
                                    for c, g in gap_b.items()},
-        "noise_floor": floors, "units": dict(UNITS),
+        "noise_floor": floors, "input_history_spread": {"before": spread_before, "after": spread_after},
+        "gap_floor": {"before": floor_b, "after": floor_a}, "units": dict(UNITS),
         "calibration": calibration,
         "updated_vehicle": updated_vehicle_raw(vehicle, found.effects, calibration),
-        "verdict": verdict(named, remaining, bool(search.gap_channels(res_cal)), found.ambiguous),
-        "unexplained_channels": remaining, "gap_channels_before": search.gap_channels(res_input),
+        "verdict": verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous),
+        "unexplained_channels": remaining, "gap_channels_before": search.gap_channels(res_input, floor_b),
         "residual_shape": [residual_shape(ctx, res_after, c, run_after) for c in remaining
                            if c != "position"],
         "ambiguous": found.ambiguous,
