@@ -7,7 +7,7 @@ import pytest
 
 from glider_control.config import load_mission
 from glider_sim.gap.synthetic import generate_mission
-from glider_sim.gap.workflow import run_gap
+from glider_sim.gap.workflow import gap_shrink, gap_size, run_gap
 from glider_sim.measured import write_table
 from glider_sim.vehicle import config_path
 
@@ -115,3 +115,28 @@ def test_an_effect_the_windows_outside_the_fit_do_not_confirm_is_not_named(tmp_p
     assert {n["name"] for n in result["named_effects"]} == {"hull_compressibility", "ocean_current"}
     eps = next(n for n in result["named_effects"] if n["name"] == "hull_compressibility")["params"]
     assert eps["epsilon_per_pa"] == pytest.approx(2.0e-11, rel=0.05)
+
+
+def test_missed_wingtip_steps_on_the_slocum_mooring_are_judged_above_their_replay_spread(tmp_path):
+    """Hidden missed wingtip steps (f = 0.2) on the Slocum mooring, seed 0 (a tuning seed), logged at 10 s.
+    The stepper loses a pulse in the direction of the move in progress, and the pulses between two rows
+    are not in the file, so no replay of the log follows the true tip: from 10 s rows the exact
+    replay (true f) misses it by 0.8 deg RMS. The fraction is named and the gap is judged above the
+    model's input-history spread: roll 0.48 deg after naming it, against 0.16 deg for the plain model
+    (the move-time part alone). Above the noise floor alone the gap shrink was 0.85; above the spread
+    it is 0.97, with no channel left unexplained."""
+    mission = config_path("missions/slocum_mooring.yaml")
+    rows, meta = generate_mission(mission, {"wingtip_missed_steps": {"fraction": 0.2}}, seed=0, period_s=10.0)
+    csv = tmp_path / "slocum.csv"
+    write_table(csv, rows, meta)
+    result = run_gap(csv, load_mission(mission).scenario.vehicle)
+    assert result["verdict"] == "named wingtip_missed_steps, ocean_current"
+    fraction = result["named_effects"][0]["params"]["fraction"]
+    assert 0.15 < fraction < 0.25
+    spread = result["input_history_spread"]
+    assert spread["after"]["roll"] > 2.0 * spread["before"]["roll"]
+    assert spread["after"]["roll"] > result["rmse_after"]["roll"] - result["noise_floor"]["roll"]
+    floors = result["noise_floor"]
+    above_floor_alone = gap_shrink(gap_size(result["rmse_before"], floors),
+                                   gap_size(result["rmse_after"], floors), floors)
+    assert above_floor_alone < 0.9 < result["gap_shrink"]

@@ -15,6 +15,7 @@ from glider_sim.config import ConfigError
 from glider_sim.gap import hindcast as hc
 from glider_sim.gap.calibrate import parse_calibrate
 from glider_sim.gap.data import load_csv, load_measured
+from glider_sim.gap.search import WINGTIP_PHASES
 from glider_sim.gap.segment import segment
 from glider_sim.gap.synthetic import generate
 from glider_sim.gap.workflow import run_gap
@@ -86,6 +87,32 @@ def test_wingtip_replay_matches_the_stepper_emulator(zhou):
     true = hc.wingtip_true(np.array(reported), f, 0.1125)
     assert np.max(np.abs(true - np.array(actual))) < 1e-9
     assert np.max(np.abs(np.array(reported) - np.array(actual))) > 0.5     # the loss is not small
+
+
+def test_a_reversal_between_logged_rows_moves_the_missed_pulse_phase(zhou):
+    """The log holds the net step count only: +2 and -2 pulses between two rows leave it unchanged, but
+    add 4f = 0.8 to the stepper's accumulator. The replay of the logged rows then matches the stepper
+    from that phase (one of search.WINGTIP_PHASES, over which the input-history spread runs), not from 0."""
+    f, step = 0.2, 0.1125
+    tip = build_actuators(zhou)["wingtip"]
+    tip.missed_step_fraction = f
+
+    def move(target):
+        tip.command(target)
+        for _ in range(5):
+            tip.step(1.0, 10.0, 1e5)
+    reported, actual = [tip.position], [tip.actual]
+    move(2 * step)
+    move(0.0)                                           # not logged
+    assert (tip.position, tip.actual) == (reported[0], actual[0])      # 4 pulses, none lost (0.8 < 1)
+    for target in [3, -2, 4, 0, 1, -3] * 3:
+        move(target * step)
+        reported.append(tip.position)
+        actual.append(tip.actual)
+    rep, act = np.array(reported), np.array(actual)
+    assert 0.8 in WINGTIP_PHASES
+    assert np.max(np.abs(hc.wingtip_true(rep, f, step, 0.8) - act)) < 1e-9
+    assert np.max(np.abs(hc.wingtip_true(rep, f, step) - act)) > 0.9 * step
 
 
 def test_hindcast_command_writes_the_table(tmp_path, mission_csv):
