@@ -100,6 +100,10 @@ def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     assert set(ctx.seg.phase[ctx.yaw_gain > 0]) == {"climb"}
     assert result["rmse_after"]["roll"] < 1.2 * result["noise_floor"]["roll"]
     assert result["gap_shrink"] > 0.9
+    # the move-time part of the input-history spread is first order in the logging interval: the turn
+    # rate's is 0.050 deg at 1 s and 0.499 deg at 10 s
+    spread = result["input_history_spread"]["before"]
+    assert spread["heading"] == pytest.approx(0.05 * period_s, rel=0.3)
 
 
 def test_an_effect_the_windows_outside_the_fit_do_not_confirm_is_not_named(tmp_path):
@@ -120,11 +124,11 @@ def test_an_effect_the_windows_outside_the_fit_do_not_confirm_is_not_named(tmp_p
 def test_missed_wingtip_steps_on_the_slocum_mooring_are_judged_above_their_replay_spread(tmp_path):
     """Hidden missed wingtip steps (f = 0.2) on the Slocum mooring, seed 0 (a tuning seed), logged at 10 s.
     The stepper loses a pulse in the direction of the move in progress, and the pulses between two rows
-    are not in the file, so no replay of the log follows the true tip: from 10 s rows the exact
-    replay (true f) misses it by 0.8 deg RMS. The fraction is named and the gap is judged above the
-    model's input-history spread: roll 0.48 deg after naming it, against 0.16 deg for the plain model
-    (the move-time part alone). Above the noise floor alone the gap shrink was 0.85; above the spread
-    it is 0.97, with no channel left unexplained."""
+    are not in the file, so no replay of the log follows the true tip: from these 10 s rows the
+    replay with the true f misses it by 0.44 deg RMS (from 1 s rows it is exact). The fraction is named
+    (0.169) and the gap is judged above the model's input-history spread: roll 0.48 deg after naming it,
+    against 0.16 deg for the plain model (the move-time part alone). Above the noise floor alone the
+    gap shrink was 0.85; above the spread it is 0.97, with no channel left unexplained."""
     mission = config_path("missions/slocum_mooring.yaml")
     rows, meta = generate_mission(mission, {"wingtip_missed_steps": {"fraction": 0.2}}, seed=0, period_s=10.0)
     csv = tmp_path / "slocum.csv"

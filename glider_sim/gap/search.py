@@ -262,8 +262,7 @@ def input_history_spread(ev: Evaluator, effects: dict) -> dict:
         spec = ev.spec(effects)
         for k, v in change.items():
             setattr(spec, k, v)
-        run = ev.full_run(spec)
-        res = hc.residuals(ctx, run, spec, 0.0, hc.position_basis(ctx, run))
+        res = hc.residuals(ctx, ev.full_run(spec), spec, 0.0)        # (the flight channels only)
         return {c: res.values[c] for c in hc.DYNAMIC_CHANNELS if c in res.values}
 
     def rms(v):

@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - 0.00043622995048069296
-    - 0.0004986571087640108
+    - 0.00043622995048068694
+    - 0.0004986571087640437
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -28,7 +28,7 @@ masses:
   battery:
     mass_kg: 9.4
     neutral_position_m:
-    - 0.4317927892211892
+    - 0.43179278922118897
     - 0
     - 0
 added_mass:
@@ -112,12 +112,12 @@ effects:
   hull_compressibility:
     epsilon_per_pa: 5.0e-10
   pitch_sensor_bias:
-    deg: -2.3675049433105095
+    deg: -2.3675049433107884
   ocean_current:
     shear_east_per_m: 0.0
     shear_north_per_m: 0.0
-    east_mps: 0.39760033946167195
-    north_mps: -0.24103451983028024
+    east_mps: 0.3976003394616727
+    north_mps: -0.24103451983028001
 priors:
   K_D0:
     sd: 0.2

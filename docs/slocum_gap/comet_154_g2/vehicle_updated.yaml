@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - -0.0011944624902723105
-    - -0.0002286146749596078
+    - -0.0011944624902723083
+    - -0.00022861467495956074
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -39,14 +39,14 @@ added_mass:
   pitch_kgm2: 14.0
   yaw_kgm2: 15.0
 hydrodynamics:
-  K_D0: 10.297628498349237
+  K_D0: 10.297628498349187
   K_D: 537.2
   K_beta: -238.0
   K_L0: 0.0
   K_L: 385.8
   K_MR: -20.0
   K_q1: -20.0
-  K_M0: 0.19116828244210143
+  K_M0: 0.19116828244187195
   K_M: -70.8
   K_q2: -100.0
   K_MY: 83.0
@@ -55,7 +55,7 @@ hydrodynamics:
   K_qq: 4.0
   K_rr: 4.0
 rudder:
-  area_m2: 0.00376628473144925
+  area_m2: 0.0037662847314507827
   aspect_ratio: 3.0
   position_m:
   - -1.0
@@ -114,8 +114,8 @@ effects:
   ocean_current:
     shear_east_per_m: 0.0
     shear_north_per_m: 0.0
-    east_mps: -0.13177005239166478
-    north_mps: 0.15578402378276995
+    east_mps: -0.13177005239166453
+    north_mps: 0.15578402378276973
 priors:
   K_D0:
     sd: 0.2

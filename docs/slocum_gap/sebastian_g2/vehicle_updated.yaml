@@ -2,7 +2,7 @@
 name: slocum_g2_shallow
 description: Teledyne Slocum G2 shallow (200 m), comet 2019 ballasting, rudder-steered
 reference_density_kgm3: 1024.0
-neutral_volume_m3: 0.07162078241418804
+neutral_volume_m3: 0.07162078241418716
 max_depth_m: 200.0
 hull:
   length_m: 2.0
@@ -12,8 +12,8 @@ masses:
     mass_kg: 55.9
     position_m:
     - 0
-    - -0.00011768465557411852
-    - 0.0012368530419722137
+    - -0.00011768465557353581
+    - 0.0012368530419366482
     inertia_kgm2:
     - 0.3
     - 15.0
@@ -28,7 +28,7 @@ masses:
   battery:
     mass_kg: 9.4
     neutral_position_m:
-    - 0.43515697136986414
+    - 0.43515697136985076
     - 0
     - 0
 added_mass:
@@ -40,16 +40,16 @@ added_mass:
   yaw_kgm2: 15.0
 hydrodynamics:
   K_D0: 8.7
-  K_D: 535.8743307951952
+  K_D: 535.874330849574
   K_beta: -238.0
   K_L0: 0.0
-  K_L: 397.69423471889513
+  K_L: 397.69423471827116
   K_MR: -20.0
   K_q1: -20.0
   K_M0: 0.0
   K_M: -70.8
   K_q2: -100.0
-  K_MY: 63.99645066028042
+  K_MY: 63.996450660410964
   K_q3: -400.0
   K_pp: 0.5
   K_qq: 4.0
@@ -114,8 +114,8 @@ effects:
   ocean_current:
     shear_east_per_m: 0.0
     shear_north_per_m: 0.0
-    east_mps: -0.3794955230405123
-    north_mps: 0.058205467863231046
+    east_mps: -0.3794955230384497
+    north_mps: 0.05820546786280535
 priors:
   K_D0:
     sd: 0.2
