@@ -405,9 +405,7 @@ class Search:
         se = standard_errors(jac, sol.fun, sum(self.n_eff.values()))
         if len(cands) == 1 and cands[0].discrete and not quick:
             x = self._grid_refine(fixed_effects, cands[0], x, w, effects_of)
-            # the smooth model's error, or the staircase step (uniform over it) if wider: the step is
-            # the replay's resolution in f, not what the data tell (it was 6e-5 for an f of 0.25 ± 0.02)
-            se = np.maximum(se, self.grid_width / math.sqrt(12.0))
+            se = np.array([self.grid_width / math.sqrt(12.0)])       # uniform over the staircase step
         res = self.ev.residuals(effects_of(x))
         rss = self.rss(res)
         params = split(cands, x, lambda c, v: c.effects(v))
