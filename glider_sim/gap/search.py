@@ -268,14 +268,13 @@ def input_history_spread(ev: Evaluator, effects: dict) -> dict:
     def rms(v):
         v = v[np.isfinite(v)]
         return float(np.sqrt(np.mean(v ** 2))) if len(v) else 0.0
+    # (the rows of a channel come from the data, so every run has the same ones)
     early, late = values(input_shift=-TIMING_SD), values(input_shift=TIMING_SD)
-    var = {c: rms(0.5 * (late[c] - early[c])) ** 2 for c in early
-           if c in late and len(late[c]) == len(early[c])}
+    var = {c: rms(0.5 * (late[c] - early[c])) ** 2 for c in early}
     if base.wingtip_loss > 0.0 and not base.wingtip_smooth:
         members = [values(wingtip_phase=a) for a in WINGTIP_PHASES]
         for c in var:
-            if all(len(mb.get(c, ())) == len(early[c]) for mb in members):
-                var[c] += rms(np.nanstd(np.array([mb[c] for mb in members]), axis=0)) ** 2
+            var[c] += rms(np.nanstd(np.array([mb[c] for mb in members]), axis=0)) ** 2
     return {c: math.sqrt(v) for c, v in var.items()}
 
 
