@@ -100,8 +100,8 @@ def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     assert set(ctx.seg.phase[ctx.yaw_gain > 0]) == {"climb"}
     assert result["rmse_after"]["roll"] < 1.2 * result["noise_floor"]["roll"]
     assert result["gap_shrink"] > 0.9
-    # the move-time part of the input-history spread is first order in the logging interval: the turn
-    # rate's is 0.050 deg at 1 s and 0.499 deg at 10 s
+    # the move-time part of the input-history spread is first order in the logging interval: the
+    # heading's is 0.050 deg at 1 s and 0.499 deg at 10 s
     spread = result["input_history_spread"]["before"]
     assert spread["heading"] == pytest.approx(0.05 * period_s, rel=0.3)
 
