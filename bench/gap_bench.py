@@ -1,7 +1,9 @@
 """Model-gap workflow speed for `make bench`: the whole workflow (load CSV, segment, hindcast, search,
 report with plots) on the 24 h virtual mooring and on the 4 h saw-tooth glide (Tsukuyomi), each
 flown with realistic sensor noise and one hidden effect (hull compressibility 2e-11 /Pa) so that the
-search really runs. Wall time excludes generating the data, includes writing the report.
+search really runs. Wall time excludes generating the data, includes writing the report. Each figure
+is the best of REPEATS runs (this shared machine's load varies by ±20 % from run to run); the real
+data's runs are listed too.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from glider_sim.measured import write_table  # noqa: E402
 from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 HIDDEN = {"hull_compressibility": {"epsilon_per_pa": 2.0e-11}}
+REPEATS = 3
 
 
 def _one(scenario: str, workdir: Path) -> dict:
@@ -29,11 +32,13 @@ def _one(scenario: str, workdir: Path) -> dict:
     rows, meta = generate(config_path(f"scenarios/{scenario}"), vehicle, HIDDEN, seed=1)
     csv = workdir / f"{scenario}.csv"
     write_table(csv, rows, meta)
-    start = time.perf_counter()
-    result = run_gap(csv, vehicle)
-    report.write(result, workdir / scenario)
-    wall = time.perf_counter() - start
-    return {"seconds": wall, "evaluations": result["model_evaluations"],
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        result = run_gap(csv, vehicle)
+        report.write(result, workdir / scenario)
+        walls.append(time.perf_counter() - start)
+    return {"seconds": min(walls), "evaluations": result["model_evaluations"],
             "named": [n["name"] for n in result["named_effects"]],
             "hours": (rows[-1]["time_s"] - rows[0]["time_s"]) / 3600.0}
 
@@ -55,13 +60,17 @@ def _real(workdir: Path) -> dict:
     if not comet.is_dir():
         return {"gap_seconds_real_4h": None, "gap_real_note": f"{comet} not found"}
     vehicle = load_vehicle(config_path("vehicles/slocum_g2_shallow.yaml"))
-    start = time.perf_counter()
-    m = load_measured(str(comet / "dbd" / "comet-2019-222-02-15[456].[de]bd"), vehicle, comet / "cac")
-    m = m.window(0, int(np.searchsorted(m.t, m.t[0] + 4 * 3600.0)))
-    result = run_gap(m, vehicle, "auto")
-    report.write(result, workdir / "comet")
-    wall = time.perf_counter() - start
-    return {"gap_seconds_real_4h": round(wall, 2), "gap_real_hours": round((m.t[-1] - m.t[0]) / 3600, 2),
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        m = load_measured(str(comet / "dbd" / "comet-2019-222-02-15[456].[de]bd"), vehicle, comet / "cac")
+        m = m.window(0, int(np.searchsorted(m.t, m.t[0] + 4 * 3600.0)))
+        result = run_gap(m, vehicle, "auto")
+        report.write(result, workdir / "comet")
+        walls.append(time.perf_counter() - start)
+    return {"gap_seconds_real_4h": round(min(walls), 2),
+            "gap_seconds_real_4h_runs": [round(w, 2) for w in walls],
+            "gap_real_hours": round((m.t[-1] - m.t[0]) / 3600, 2),
             "gap_model_evaluations_real_4h": result["model_evaluations"],
             "gap_real_calibrated": result["calibration"]["fitted"] if result["calibration"] else []}
 

@@ -126,9 +126,10 @@ def test_missed_wingtip_steps_on_the_slocum_mooring_are_judged_above_their_repla
     The stepper loses a pulse in the direction of the move in progress, and the pulses between two rows
     are not in the file, so no replay of the log follows the true tip: from these 10 s rows the
     replay with the true f misses it by 0.44 deg RMS (from 1 s rows it is exact). The fraction is named
-    (0.169) and the gap is judged above the model's input-history spread: roll 0.48 deg after naming it,
-    against 0.16 deg for the plain model (the move-time part alone). Above the noise floor alone the
-    gap shrink was 0.85; above the spread it is 0.97, with no channel left unexplained."""
+    (0.169) and the gap is judged above the model's input-history spread: roll 0.66 deg after naming it
+    (the phases' 2σ², test_gap_workflow), against 0.16 deg for the plain model (the move-time part
+    alone). Above the noise floor alone the gap shrink is 0.85; above the spread it is 0.97, with no
+    channel left unexplained."""
     mission = config_path("missions/slocum_mooring.yaml")
     rows, meta = generate_mission(mission, {"wingtip_missed_steps": {"fraction": 0.2}}, seed=0, period_s=10.0)
     csv = tmp_path / "slocum.csv"

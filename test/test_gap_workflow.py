@@ -115,6 +115,59 @@ def test_a_reversal_between_logged_rows_moves_the_missed_pulse_phase(zhou):
     assert np.max(np.abs(hc.wingtip_true(rep, f, step) - act)) > 0.9 * step
 
 
+def _stepper_log(zhou, f, seed, dither):
+    """The wingtip emulator with missed-step fraction f driven by a seeded random walk of targets, one a
+    logged interval of 10 s, and every second a command `dither` steps either side of the target:
+    (reported, true) every 10 s."""
+    tip = build_actuators(zhou)["wingtip"]
+    tip.missed_step_fraction = f
+    rng = np.random.default_rng(seed)
+    reported, actual, level = [], [], 0.0
+    for k in range(2000):
+        if k % 10 == 0:
+            reported.append(tip.position)
+            actual.append(tip.actual)
+            level = float(np.clip(level + rng.normal(0.0, 3.0), -40.0, 40.0))
+        tip.command((round(level) + int(rng.integers(-dither, dither + 1))) * tip.step_deg)
+        tip.step(1.0, 10.0, 1e5)
+    return np.array(reported), np.array(actual)
+
+
+def _replay_error_and_phase_variance(reported, actual, f, step):
+    """A member's mean squared error against the true tip (the mean over the members: each could be the
+    replay), and the variance over WINGTIP_PHASES."""
+    members = np.array([hc.wingtip_true(reported, f, step, a) for a in WINGTIP_PHASES])
+    return np.mean((members - actual) ** 2), np.mean(np.var(members, axis=0))
+
+
+@pytest.mark.parametrize("f", [0.2, 0.23, 0.3])
+def test_the_missed_step_replay_misses_the_tip_by_twice_the_phase_variance(zhou, f):
+    """search.input_history_spread counts 2σ² for missed wingtip steps: the replay is one member (phase 0)
+    and the truth starts from a phase the log does not show. With one move per logged interval (the
+    emulator's, test_wingtip_replay_matches_the_stepper_emulator) and the true phase uniform over [0, 1),
+    a member's mean squared error over 40 random walks is 2σ² within 15 % (σ² alone falls short)."""
+    step, err, var = zhou.actuators["wingtip"]["step_deg"], [], []
+    for s in range(40):
+        targets = np.clip(np.cumsum(np.random.default_rng(s).normal(0.0, 3.0, 200)), -40.0, 40.0).round()
+        reported = np.concatenate([[0.0], targets]) * step
+        e, v = _replay_error_and_phase_variance(reported, hc.wingtip_true(reported, f, step, (s + 0.5) / 40),
+                                                f, step)
+        err.append(e)
+        var.append(v)
+    assert np.mean(err) == pytest.approx(2.0 * np.mean(var), rel=0.15)
+
+
+def test_hidden_stepper_dither_makes_the_replay_miss_the_tip_by_more_than_the_spread(zhou):
+    """With a command every second, 1-3 steps either side of the target, and rows every 10 s, the pulses
+    between rows are not in the log: the replay's error against the emulator's true tip is larger than
+    2σ², not smaller (7.6x pooled over 8 runs), so that spread does not overstate what the log leaves
+    unknown."""
+    step = zhou.actuators["wingtip"]["step_deg"]
+    err, var = np.transpose([_replay_error_and_phase_variance(*_stepper_log(zhou, 0.2, s, d), 0.2, step)
+                             for s in range(4) for d in (1, 3)])
+    assert np.sum(err) > 2.0 * (2.0 * np.sum(var))
+
+
 def test_hindcast_command_writes_the_table(tmp_path, mission_csv):
     out = tmp_path / "hind.csv"
     assert gap_main(["hindcast", "--measured", str(mission_csv), "--vehicle", str(ZHOU), "--out",

@@ -73,9 +73,10 @@ SHAPES = {
          "compass_bias": {"compass_bias": {"deg": 5.0}},
          "pump_volume_bias": {"pump_volume_bias": {"cc": 10.0}},
          "wingtip_missed_steps": {"wingtip_missed_steps": {"fraction": 0.2}}},
-        # (2026-12-19: the 10 s wingtip run of seed 3 was looked at after the study; the change tried on
-        # it made the tuning seeds worse and was not kept, so that run still counts as held out)
-        tuning_seeds=(0, 1)),
+        # (2026-12-19: the missed-step members' 2σ² was checked against the emulator's true tip on the 10 s
+        # wingtip runs of seeds 0, 1, 3 and 6; 3 and 6 are the runs that fell short before)
+        tuning_seeds=(0, 1),
+        looked_at=frozenset({("wingtip_missed_steps", 10.0, 3), ("wingtip_missed_steps", 10.0, 6)})),
 }
 
 

@@ -253,8 +253,9 @@ def input_history_spread(ev: Evaluator, effects: dict) -> dict:
     a move's time within its interval is uncertain by Δt/√12, propagated to first order by two runs
     with the inputs read ±Δt/√12 late, spread |r₊ − r₋|/2. With missed wingtip steps, which pulses are
     lost depends on the stepper's accumulator, which the log never shows (it starts unknown, and a
-    reversal between two rows moves it without changing the net count): the spread over
-    WINGTIP_PHASES. The two add in quadrature."""
+    reversal between two rows moves it without changing the net count): the members over WINGTIP_PHASES.
+    The hindcast is one of them (phase 0) and the truth is from another phase, so their expected squared
+    difference is 2σ², σ² the variance over the phases. The two add in quadrature."""
     ctx = ev.ctx
     base = ev.spec(effects)
 
@@ -274,7 +275,7 @@ def input_history_spread(ev: Evaluator, effects: dict) -> dict:
     if base.wingtip_loss > 0.0 and not base.wingtip_smooth:
         members = [values(wingtip_phase=a) for a in WINGTIP_PHASES]
         for c in var:
-            var[c] += rms(np.nanstd(np.array([mb[c] for mb in members]), axis=0)) ** 2
+            var[c] += 2.0 * rms(np.nanstd(np.array([mb[c] for mb in members]), axis=0)) ** 2
     return {c: math.sqrt(v) for c, v in var.items()}
 
 
