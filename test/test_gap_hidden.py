@@ -5,13 +5,12 @@ detectability threshold (glider_sim.gap.synthetic.DETECTABLE), flies the test mi
 (test/data/gap_yo_mission.yaml: Zhou's Slocum, 1.5 h of 0-120 m yos) with realistic sensor noise, and
 hands the workflow only the measured-data CSV and the nominal vehicle.
 """
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from glider_sim.gap.synthetic import DETECTABLE, draw_hidden, generate
+from glider_sim.gap.synthetic import DETECTABLE, draw_hidden, generate, parameter_error
 from glider_sim.gap.workflow import run_gap
 from glider_sim.measured import write_table
 
@@ -27,14 +26,6 @@ def _run(tmp_path, vehicle, effects, seed, **kw):
     return run_gap(path, vehicle)
 
 
-def _param_error(name, true, got):
-    """Relative error: the current as a vector, thermal expansion per parameter, else per parameter."""
-    if name == "ocean_current":
-        return math.hypot(got["east_mps"] - true["east_mps"], got["north_mps"] - true["north_mps"]) / \
-            math.hypot(true["east_mps"], true["north_mps"])
-    return max(abs(got[k] / true[k] - 1.0) for k in true)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name,band", [(n, b) for n in EFFECTS for b in range(3)])
 def test_hidden_effect_is_named_fitted_and_closes_the_gap(tmp_path, zhou, name, band):
@@ -45,7 +36,7 @@ def test_hidden_effect_is_named_fitted_and_closes_the_gap(tmp_path, zhou, name, 
     named = {n["name"]: n["params"] for n in r["named_effects"]}
     assert set(named) == {name}, (hidden, r["verdict"])
     assert not r["ambiguous"]
-    assert _param_error(name, hidden[name], named[name]) < 0.20, (hidden, named)
+    assert parameter_error(name, hidden[name], named[name]) < 0.20, (hidden, named)
     assert r["gap_channels_before"], "a hidden effect above threshold leaves a significant gap"
     for c in r["gap_channels_before"]:
         assert r["gap_shrink_per_channel"][c] >= 0.80, (c, r["rmse_before"], r["rmse_after"])
@@ -69,7 +60,7 @@ def test_two_hidden_effects_are_both_named(tmp_path, zhou, hidden):
     named = {n["name"]: n["params"] for n in r["named_effects"]}
     assert set(named) == set(hidden), r["verdict"]
     for name, true in hidden.items():
-        assert _param_error(name, true, named[name]) < 0.20, (name, true, named[name])
+        assert parameter_error(name, true, named[name]) < 0.20, (name, true, named[name])
     assert r["gap_shrink"] >= 0.80
 
 

@@ -112,3 +112,11 @@ def draw_hidden(name: str, rng: np.random.Generator, factor: float | None = None
     if name == "thermal_expansion":
         return {name: {"alpha_per_k": sign * f * threshold, "t_ref_c": float(rng.uniform(12.0, 18.0))}}
     return {name: {key: sign * f * threshold}}
+
+
+def parameter_error(name: str, true: dict, fitted: dict) -> float:
+    """Relative error of a fitted effect: the current as a vector, else its worst parameter."""
+    if name == "ocean_current":
+        return math.hypot(fitted["east_mps"] - true["east_mps"], fitted["north_mps"] - true["north_mps"]) / \
+            math.hypot(true["east_mps"], true["north_mps"])
+    return max(abs(fitted[k] / true[k] - 1.0) for k in true)
