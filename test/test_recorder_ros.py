@@ -22,10 +22,10 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
+from std_msgs.msg import Float64, Header  # noqa: E402
 
 from glider_msgs_py.bag import BagWriter, bag_topics, decode_bag, read_bag  # noqa: E402
-from glider_msgs_py.names import CLOCK, DEPTH, IMU, reliable_qos  # noqa: E402
+from glider_msgs_py.names import CLOCK, DEPTH, IMU, RECORDER_PROGRESS, latched_qos, recorded_qos, reliable_qos  # noqa: E402,E501
 
 pytestmark = pytest.mark.ros
 
@@ -225,6 +225,38 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
     assert [m.header.stamp.sec * NS + m.header.stamp.nanosec for _t, m in by_topic[IMU]] == expected_times
     assert info["starting_time"]["nanoseconds_since_epoch"] == TICK_NS
     assert info["duration"]["nanoseconds"] == (ticks - 1) * TICK_NS
+
+
+def test_a_clock_sent_before_the_recorder_matched_its_writer_is_recorded(tmp_path, monkeypatch):
+    """The graph's writers are transient local (names.recorded_qos), and a /clock sent once by a writer
+    that has not discovered the recorder yet still reaches it: the recorder subscribes to a topic once a
+    writer offers it, with that writer's durability, so its reader gets the writer's history. It used to
+    subscribe to /clock at start (its own TimeSource's subscription names the topic) with a volatile
+    reader, which gets nothing sent before the match: a fleet graph then waited forever for the
+    recorder's first progress (CI, 2026-12-19)."""
+    domain = 78
+    bag_dir = tmp_path / "rec"
+    log_path = tmp_path / "recorder.log"
+    proc = None
+    with _ros(domain, monkeypatch, "test_early_clock_progress") as (node, executor):
+        progress = []
+        node.create_subscription(Header, RECORDER_PROGRESS, lambda m: progress.append(
+            m.stamp.sec * NS + m.stamp.nanosec), latched_qos())
+        try:
+            proc = _spawn("glider_sim.nodes.recorder_node",
+                          {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
+            _spin_until(executor, lambda: "recorder_node" in node.get_node_names(), 25.0, proc, log_path,
+                        "the recorder in the graph")
+            end = time.monotonic() + 1.0                  # its discovery passes see /clock, no writer yet
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)
+            with _ros(domain, monkeypatch, "test_early_clock_writer") as (writer_node, _):
+                # a new participant: it publishes before discovery has shown it any reader
+                writer_node.create_publisher(Clock, CLOCK, recorded_qos(100)).publish(_clock(TICK_NS))
+                _spin_until(executor, lambda: TICK_NS in progress, 20.0, proc, log_path,
+                            lambda: f"the recorder's progress to {TICK_NS} (got {progress})")
+        finally:
+            _kill(proc)
 
 
 def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):

@@ -203,11 +203,14 @@ class SimulatedVehicle:
     def recorder_subscribed(self, with_controllers: bool) -> bool:
         """The recorder subscribes to this vehicle's topics (and the node's publishers have matched
         it: a volatile writer sends nothing to a reader it has not matched yet), to the actuator
-        commands and to the controller's acks and mission state."""
+        commands and to the controller's acks and mission state. A topic nobody publishes yet is not
+        waited for: the recorder subscribes once a writer offers it (as rosbag2 does)."""
         topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.sim.actuators)
         if with_controllers:
             topics += (names.TICK_ACK, names.MISSION_STATE)
         for topic in map(self.topic, topics):
+            if self.node.count_publishers(topic) == 0:
+                continue
             infos = self.node.get_subscriptions_info_by_topic(topic)
             if not any(info.node_name == names.RECORDER_READER for info in infos):
                 return False

@@ -2,8 +2,9 @@
 
 Parameters
   output              bag directory to create (required)
-  topics              topics to record (string array); empty/unset = every topic in the graph
-                      except /rosout, /parameter_events and hidden topics
+  topics              topics to record (string array); empty/unset = every published topic in
+                      the graph except /rosout, /parameter_events and hidden topics (a topic is
+                      subscribed once it has a writer, with that writer's QoS, as rosbag2 does)
   chunk_period_s      1.0: a chunk is written out once it spans this much sim (log) time,
                       so a SIGKILL loses at most about that much
   discovery_period_s  0.5: how often (wall time) the graph is searched for new topics
@@ -139,12 +140,16 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._failed or not self._selected(topic):
                 continue
+            qos, offered = self._qos_for(topic)
+            if not offered:
+                # only subscribers so far (every node's own /clock): a reader made now would be volatile
+                # and miss what a transient-local writer sends before the two match; wait for a writer
+                continue
             type_name = types[0]
             if len(types) > 1:
                 self.get_logger().warning(f"{topic} has several types {types}: recording {type_name}")
             try:
                 cls = message_class(type_name)
-                qos, offered = self._qos_for(topic)
                 self.writer.add_topic(topic, type_name, offered_qos_profiles=offered)
                 self._stamped[topic] = starts_with_stamp(type_name)
             except Exception as exc:                          # unknown type: skip, say so once
