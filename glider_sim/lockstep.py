@@ -13,7 +13,7 @@ graph's message history holds (a slow recorder slows the graph instead of losing
 a recorder nothing waits. An actuator whose node never appears runs on the engine's own
 emulator (`UseInternal`), so dynamics_node alone still simulates.
 
-`lockstep_gaps` checks a recorded bag tick by tick.
+`lockstep_gaps` checks a recorded bag tick by tick, `volatile_writers` the durability its writers offered.
 """
 from __future__ import annotations
 
@@ -22,8 +22,10 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from glider_msgs_py import names
-from glider_msgs_py.bag import read_bag, stamp_ns
+from glider_msgs_py.bag import read_bag, read_metadata, stamp_ns
 
 # History depth of the graph's publishers and of the recorder's subscriptions. Reliable keep-last
 # only repairs losses within the history; flow control keeps /clock at most RECORDER_WINDOW_TICKS
@@ -358,3 +360,19 @@ def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
             gaps[topic] = {"missing": len(missing), "duplicated": len(duplicated),
                            "first_s": min(missing + duplicated) / 1e9}
     return gaps
+
+
+def volatile_writers(bag: str | Path) -> dict[str, list[str]]:
+    """Topics of a recorded bag with a writer that offered volatile durability: what such a writer
+    sent before the recorder's reader matched it is lost (the recorder subscribes once a writer offers
+    a topic). {} when every writer keeps its history for a late reader (names.recorded_qos)."""
+    out = {}
+    for entry in read_metadata(bag)["topics_with_message_count"]:
+        meta = entry["topic_metadata"]
+        profiles = meta.get("offered_qos_profiles") or []
+        if isinstance(profiles, str):
+            profiles = yaml.safe_load(profiles) or []
+        durabilities = [str(q.get("durability")) for q in profiles]
+        if not durabilities or any(d != "transient_local" for d in durabilities):
+            out[meta["name"]] = durabilities
+    return out

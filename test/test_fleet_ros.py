@@ -73,9 +73,12 @@ def test_each_glider_finishes_its_mission_and_every_topic_belongs_to_a_glider(fl
 
 
 def test_the_fleet_bag_is_complete_for_each_glider(fleet_bag):
-    from glider_sim.lockstep import lockstep_gaps
+    """Every tick of each glider once, and every writer (the mission nodes' acks and commands too)
+    keeps its history for a recorder that matched it late."""
+    from glider_sim.lockstep import lockstep_gaps, volatile_writers
     for name in CIRCLES:
         assert lockstep_gaps(fleet_bag, actuators=3, namespace=f"/{name}") == {}, name
+    assert volatile_writers(fleet_bag) == {}
 
 
 def test_a_bad_fleet_file_names_the_field(tmp_path):

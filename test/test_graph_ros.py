@@ -271,6 +271,18 @@ def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
     assert lockstep_gaps(multi_process_bag, actuators=actuator_nodes()) == {}
 
 
+def test_every_writer_the_recorder_may_match_late_keeps_its_history(multi_process_bag):
+    """Every writer of the graph's recorded topics is transient local (names.recorded_qos), as the
+    bag's offered QoS shows: the recorder subscribes once a writer offers a topic, and its reader may
+    match after the writer has sent. The controllers' acks and commands were volatile, and a CI run
+    lost the ack of t = 0 (2026-12-19)."""
+    from glider_msgs_py.bag import bag_topics
+    from glider_sim.lockstep import volatile_writers
+    topics = set(bag_topics(multi_process_bag))
+    assert {"/clock", "/glider/tick_ack", "/glider/pump/cmd", "/glider/imu", "/glider/actuators"} <= topics
+    assert volatile_writers(multi_process_bag) == {}
+
+
 def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
     """The completeness check itself: the same bag with one IMU message and one joint state
     left out is reported, with the tick."""

@@ -61,7 +61,7 @@ class MissionNode(Node):
                 self.ctl.request_change(field, given)
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
-        pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
+        pub_qos = names.recorded_qos(RECORD_DEPTH)          # a late-matched recorder gets them
         self.cmd = {a: self.create_publisher(Float64, self.topic(names.ACTUATOR_TOPICS[a][0]), pub_qos)
                     for a in self.ctl.fitted}
         self.drop_pub = self.create_publisher(Float64, self.topic(names.DROP_WEIGHT), pub_qos)

@@ -44,7 +44,7 @@ class ScheduleNode(Node):
         self.scenario = scenario_parameter(self)
         self.schedule = Schedule(self.scenario)
         qos = names.reliable_qos()
-        pub_qos = names.reliable_qos(RECORD_DEPTH)          # the recorder may lag behind
+        pub_qos = names.recorded_qos(RECORD_DEPTH)          # a late-matched recorder gets them
         self.cmd = {name: self.create_publisher(Float64, self.topic(topic), pub_qos)
                     for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
         self.state_pub = self.create_publisher(String, self.topic(names.MISSION_STATE),      # latched
