@@ -128,7 +128,7 @@ class RecorderNode(Node):
         except Exception:                                     # graph query failed: keep default
             return qos, []
         offered = [i.qos_profile for i in infos]
-        if offered and any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
+        if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
             qos.reliability = ReliabilityPolicy.BEST_EFFORT
         if offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered):
             qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
