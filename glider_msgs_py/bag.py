@@ -210,7 +210,8 @@ def qos_to_dict(qos) -> Dict[str, object]:
     }
 
 
-def _qos_list(offered_qos_profiles) -> List[Dict[str, object]]:
+def qos_list(offered_qos_profiles) -> List[Dict[str, object]]:
+    """A topic's offered_qos_profiles (YAML text, rosbag2 dicts or rclpy QoSProfiles) as dicts."""
     if offered_qos_profiles is None or offered_qos_profiles == "":
         return []
     if isinstance(offered_qos_profiles, str):
@@ -341,7 +342,7 @@ class BagWriter:
             self._schemas[type_name] = schema_id
             self._schema_records.append(schema)
             self._out(schema)
-        qos = _qos_list(offered_qos_profiles)
+        qos = qos_list(offered_qos_profiles)
         type_hash = type_description_hash(type_name)
         metadata = {"offered_qos_profiles": _qos_string(qos)}
         if type_hash:
@@ -729,6 +730,6 @@ def read_metadata(path: PathLike) -> dict:
 
 __all__ = [
     "BagDamaged", "BagWriter", "bag_files", "bag_topics", "decode_bag", "full_type",
-    "mcap_readable", "message_class", "message_definition", "qos_to_dict", "read_bag", "read_metadata",
-    "repair_bag", "split_type", "type_description_hash",
+    "mcap_readable", "message_class", "message_definition", "qos_list", "qos_to_dict", "read_bag",
+    "read_metadata", "repair_bag", "split_type", "type_description_hash",
 ]

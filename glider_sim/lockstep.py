@@ -22,10 +22,8 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from glider_msgs_py import names
-from glider_msgs_py.bag import read_bag, read_metadata, stamp_ns
+from glider_msgs_py.bag import qos_list, read_bag, read_metadata, stamp_ns
 
 # History depth of the graph's publishers and of the recorder's subscriptions. Reliable keep-last
 # only repairs losses within the history; flow control keeps /clock at most RECORDER_WINDOW_TICKS
@@ -369,10 +367,7 @@ def volatile_writers(bag: str | Path) -> dict[str, list[str]]:
     out = {}
     for entry in read_metadata(bag)["topics_with_message_count"]:
         meta = entry["topic_metadata"]
-        profiles = meta.get("offered_qos_profiles") or []
-        if isinstance(profiles, str):
-            profiles = yaml.safe_load(profiles) or []
-        durabilities = [str(q.get("durability")) for q in profiles]
+        durabilities = [str(q.get("durability")) for q in qos_list(meta.get("offered_qos_profiles"))]
         if not durabilities or any(d != "transient_local" for d in durabilities):
             out[meta["name"]] = durabilities
     return out

@@ -253,6 +253,8 @@ def test_provisional_metadata_and_idempotent_close(tmp_path):
     qos = info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"]
     assert qos[0]["depth"] == 7 and qos[0]["reliability"] == "reliable"
     assert qos[0]["history"] == "keep_last" and qos[0]["durability"] == "volatile"
+    from glider_sim.lockstep import volatile_writers
+    assert volatile_writers(bag_dir) == {"/d": ["volatile"]}      # a late-matched reader lacks its first
     with open(bag_dir / "prov_0.mcap", "rb") as f:
         ch = next(iter(make_reader(f).get_summary().channels.values()))
     assert yaml.safe_load(ch.metadata["offered_qos_profiles"])[0]["depth"] == 7
