@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from glider_sim.launcher import launch
+from glider_sim.launcher import failed_nodes, launch
 from glider_sim.vehicle import config_path
 
 
@@ -52,8 +52,8 @@ def graph_rtf(single_process: bool, record: bool, domain: int,
         start = time.perf_counter()
         result = launch(_files(tmp), tmp / "bag", single_process=single_process, record=record,
                         env={"ROS_DOMAIN_ID": str(domain)}, timeout_s=3600)
-        if any(code != 0 for code in result["exit_codes"].values()):
-            raise RuntimeError(f"graph run failed: {result}")
+        if failed_nodes(result):
+            raise RuntimeError(f"graph run failed: {failed_nodes(result)}")
         stop_s = time.perf_counter() - start - result["wall_s"]
         sim_s = _simulated_seconds(result["logs"])
         return (sim_s / result["wall_s"], sim_s, stop_s,

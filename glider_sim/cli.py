@@ -156,7 +156,16 @@ def _demo(args) -> int:
     print(f"graph ran {sim_s / 3600:.2f} h of sim time in {result['wall_s']:.0f} s wall "
           f"({sim_s / max(result['wall_s'], 1e-9):.0f}x real time); bag {bag}")
     _mission_report(track, mission, out)
-    return 0 if all(code == 0 for code in result["exit_codes"].values()) else 1
+    return _launch_code(result)
+
+
+def _launch_code(result: dict) -> int:
+    """1, with each failed node's log tail on stderr, if a node of the graph did not exit cleanly."""
+    from .launcher import failed_nodes
+    failed = failed_nodes(result)
+    if failed:
+        print(failed, file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _launch(args) -> int:
@@ -170,7 +179,7 @@ def _launch(args) -> int:
     print(f"graph ran {sim_s:.0f} s of sim time in {result['wall_s']:.1f} s wall "
           f"({sim_s / max(result['wall_s'], 1e-9):.0f}x real time); exit codes {result['exit_codes']}")
     print(f"bag {args.out}: {len(messages)} messages on {len(topics)} topics (logs in {result['logs']})")
-    return 0 if all(code == 0 for code in result["exit_codes"].values()) else 1
+    return _launch_code(result)
 
 
 def _replay(args) -> int:

@@ -57,20 +57,33 @@ def _node(module: str, params_file: Path, overrides: dict, *args: str, remap: li
     return cmd
 
 
-def _stop(procs: list[subprocess.Popen]) -> list[int]:
-    """SIGINT to all, then wait for each (SIGKILL after STOP_TIMEOUT_S)."""
-    for proc in procs:
+def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
+    """SIGINT to all, then wait for each (SIGKILL after STOP_TIMEOUT_S); their exit codes by name."""
+    for proc in procs.values():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
     deadline = time.monotonic() + STOP_TIMEOUT_S
-    codes = []
-    for proc in procs:
+    codes = {}
+    for name, proc in procs.items():
         try:
-            codes.append(proc.wait(max(deadline - time.monotonic(), 0.1)))
+            codes[name] = proc.wait(max(deadline - time.monotonic(), 0.1))
         except subprocess.TimeoutExpired:
+            print(f"{name} still ran {STOP_TIMEOUT_S:.0f} s after SIGINT: killed", file=sys.stderr)
             proc.kill()
-            codes.append(proc.wait())
+            codes[name] = proc.wait()
     return codes
+
+
+def failed_nodes(result: dict, lines: int = 40) -> str:
+    """The nodes of a `launch` result that exited with a non-zero code (-9: killed at the stop),
+    each with the end of its log (where a hung shutdown has printed its stacks); '' when none."""
+    out = []
+    for name, code in result["exit_codes"].items():
+        if code != 0:
+            log = Path(result["logs"]) / f"{name.replace('/', '_')}.log"
+            tail = log.read_text(errors="replace").splitlines()[-lines:] if log.exists() else []
+            out.append(f"{name} exited with {code}; {log}:\n" + "\n".join(tail))
+    return "\n".join(out)
 
 
 def _activity(pid: int, bag_dir: Path) -> tuple:
@@ -212,7 +225,7 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
         recorder = ("recorder_node" if "recorder_node" in procs
                     else "graph" if single_process and record else None)
         others = [n for n in procs if n != recorder]
-        codes = dict(zip(others, _stop([procs[n] for n in others])))
+        codes = _stop({n: procs[n] for n in others})
         if recorder in procs:
             codes[recorder] = stop_recorder(procs[recorder], out_dir)
     return {"wall_s": wall, "exit_codes": codes, "bag": str(out_dir), "logs": str(log_dir),

@@ -34,11 +34,11 @@ def fleet_file(tmp_path):
 
 @pytest.fixture(scope="module")
 def fleet_bag(tmp_path_factory):
-    from glider_sim.launcher import launch
+    from glider_sim.launcher import failed_nodes, launch
     tmp = tmp_path_factory.mktemp("fleet")
     out = tmp / "bag"
     result = launch(None, out, fleet=fleet_file(tmp), timeout_s=1200, env={"ROS_DOMAIN_ID": "63"})
-    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert not failed_nodes(result), failed_nodes(result)
     assert set(result["exit_codes"]) >= {"glider1/mission_node", "glider2/mission_node", "glider1/pump_node",
                                          "glider2/roll_mass_node", "dynamics_node", "recorder_node"}
     return out

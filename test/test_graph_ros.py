@@ -171,6 +171,59 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
     assert "rejected command nan" in log and "clamped to 250.0" in log
 
 
+HANGING_SHUTDOWN = """
+import sys, time
+import rclpy.node
+from glider_sim.nodes import common
+common.ACK_TIMEOUT_S = 0.5                     # the readers' wait; the stacks come 5 s after it
+class Stuck(rclpy.node.Node):
+    def __init__(self):
+        super().__init__("stuck_node")
+        print("spinning", flush=True)
+    def finish(self):
+        time.sleep(120)                        # a shutdown that never ends
+sys.exit(common.run_nodes([Stuck]))
+"""
+
+
+def test_a_node_whose_shutdown_hangs_logs_its_stacks_before_the_launcher_kills_it(tmp_path):
+    """run_nodes arms faulthandler at the first Ctrl-C: a node still shutting down ACK_TIMEOUT_S +
+    SHUTDOWN_REPORT_S later prints every thread's stack to its log, before the launcher's SIGKILL
+    (STOP_TIMEOUT_S after SIGINT). Two CI runs lost a node that way with nothing in its log."""
+    from glider_sim.launcher import STOP_TIMEOUT_S
+    from glider_sim.nodes.common import ACK_TIMEOUT_S, SHUTDOWN_REPORT_S
+    assert ACK_TIMEOUT_S + SHUTDOWN_REPORT_S < STOP_TIMEOUT_S
+    log_path = tmp_path / "stuck.log"
+    with open(log_path, "w") as log:
+        proc = spawn([sys.executable, "-c", HANGING_SHUTDOWN], env=ros_env(89), stdout=log,
+                     stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 60
+        while "spinning" not in log_path.read_text() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert "spinning" in log_path.read_text(), log_path.read_text()
+        _signal_group(proc, signal.SIGINT)
+        sent = time.monotonic()
+        while "in finish" not in log_path.read_text() and time.monotonic() - sent < 30:
+            time.sleep(0.1)
+        text = log_path.read_text()
+        assert "Timeout (" in text and "in finish" in text and "in run_nodes" in text, text
+        assert proc.poll() is None                  # still hung: the stacks came before any kill
+    finally:
+        stop(proc)
+
+
+def test_failed_nodes_names_each_node_that_did_not_exit_cleanly_with_its_log_end(tmp_path):
+    from glider_sim.launcher import failed_nodes
+    (tmp_path / "glider1_pump_node.log").write_text("".join(f"line {k}\n" for k in range(100)))
+    (tmp_path / "dynamics_node.log").write_text("fine\n")
+    result = {"exit_codes": {"glider1/pump_node": -9, "dynamics_node": 0}, "logs": str(tmp_path)}
+    text = failed_nodes(result)
+    assert text.startswith("glider1/pump_node exited with -9") and "dynamics_node" not in text
+    assert text.endswith("line 99") and "line 60" in text and "line 59" not in text     # the last 40
+    assert failed_nodes({"exit_codes": {"dynamics_node": 0}, "logs": str(tmp_path)}) == ""
+
+
 def test_wrongly_typed_params_yaml_is_refused_naming_parameter_and_file(tmp_path):
     bad = params_file(tmp_path)
     bad.write_text(bad.read_text().replace("real_time_factor: 0.0", "real_time_factor: fast"))
@@ -202,11 +255,11 @@ def engine_trajectory(scenario_path=YO) -> dict:
 
 
 def run_graph(tmp_path, domain, single_process):
-    from glider_sim.launcher import launch
+    from glider_sim.launcher import failed_nodes, launch
     out = tmp_path / "bag"
     result = launch(params_file(tmp_path), out, single_process=single_process, timeout_s=240,
                     env={"ROS_DOMAIN_ID": str(domain)})
-    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert not failed_nodes(result), failed_nodes(result)
     return out
 
 
@@ -322,12 +375,12 @@ def test_real_time_factor_paces_the_graph(tmp_path):
     takes at least 520 / 50 s (unpaced it takes about 5 s with start-up), and the paced graph does
     not stall either; the bag is still complete."""
     from glider_msgs_py.bag import read_bag, stamp_ns
-    from glider_sim.launcher import launch
+    from glider_sim.launcher import failed_nodes, launch
     from glider_sim.lockstep import lockstep_gaps
     path = params_file(tmp_path, scenario=one_yo(tmp_path))
     path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
     result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
-    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert not failed_nodes(result), failed_nodes(result)
     acks = [stamp_ns(d) for topic, _, _, d in read_bag(tmp_path / "bag") if topic == "/glider/tick_ack"]
     sim_s = max(acks) / 1e9
     assert sim_s > 450                                        # the whole yo, down to 60 m and back
@@ -393,7 +446,7 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
     from rosgraph_msgs.msg import Clock
 
     from glider_msgs_py import names
-    from glider_sim.launcher import launch
+    from glider_sim.launcher import failed_nodes, launch
     from glider_sim.lockstep import RECORDER_WINDOW_TICKS, lockstep_gaps
     domain, out = 48, tmp_path / "bag"
     result = {}
@@ -426,7 +479,7 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
             os.kill(recorder, signal.SIGCONT)
         runner.join(300)
         client.close()
-    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert not failed_nodes(result), failed_nodes(result)
     from glider_msgs_py.bag import read_bag, stamp_ns
     acks = [stamp_ns(d) for topic, _, _, d in read_bag(out) if topic == names.TICK_ACK]
     assert max(acks) > 1000e9                            # then it went on to the end of the yo

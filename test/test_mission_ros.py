@@ -54,7 +54,7 @@ def busy_cores(count: int = 2):
 def loaded_run(shallow_mission, tmp_path_factory):
     """The shallow mission through the multi-process graph, recorded, while two CPU-bound processes
     hold both cores from before the first node starts until the last one has exited."""
-    from glider_sim.launcher import launch
+    from glider_sim.launcher import failed_nodes, launch
     tmp = tmp_path_factory.mktemp("mission")
     params = tmp / "mission.params.yaml"
     params.write_text(PARAMS.read_text().replace("../missions/virtual_mooring.yaml", str(shallow_mission)))
@@ -62,7 +62,7 @@ def loaded_run(shallow_mission, tmp_path_factory):
     with busy_cores(2) as hogs:
         result = launch(params, out, timeout_s=1200, env={"ROS_DOMAIN_ID": "61"})
         assert all(hog.poll() is None for hog in hogs)        # the load lasted the whole run
-    assert all(code == 0 for code in result["exit_codes"].values()), result
+    assert not failed_nodes(result), failed_nodes(result)
     return out
 
 

@@ -1,6 +1,7 @@
 """Running rclpy nodes: our own SIGINT/SIGTERM handling so that every node can finalize its work."""
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -76,6 +77,9 @@ def scenario_parameter(node):
     return load_scenario(scenario_path_parameter(node, "scenarios/virtual_mooring_24h.yaml"))
 
 
+SHUTDOWN_REPORT_S = 5.0       # after the readers' wait: a shutdown still running logs its stacks
+
+
 def _wait_for_acks(node, deadline: float) -> None:
     """Before a node goes, let every reliable reader (the recorder, which may lag behind) take
     what the node published: its history goes with it. Bounded by `deadline` (monotonic)."""
@@ -98,9 +102,18 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
     ROS_ARGV[:] = list(argv if argv is not None else sys.argv)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
+
+    def report_hang_later() -> None:
+        """From the first stop on: a shutdown that hangs prints every thread's stack to the log
+        before the launcher's SIGKILL."""
+        if not stop.is_set():
+            stop.set()
+            faulthandler.dump_traceback_later(ACK_TIMEOUT_S + SHUTDOWN_REPORT_S)
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, lambda *_: report_hang_later())
     nodes = []
+    executor = None
     code = 0
     try:
         try:
@@ -135,6 +148,7 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        report_hang_later()
         deadline = time.monotonic() + ACK_TIMEOUT_S
         for node in reversed(nodes):             # last built, first finished: a recorder built
             finish = getattr(node, "finish", None)   # first takes what the others send at finish
@@ -145,7 +159,11 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
                     print(f"{node.get_name()}: finish failed: {exc}")
                     code = 1
             _wait_for_acks(node, deadline)
+            if executor is not None:              # Jazzy: remove a node from its executor first
+                executor.remove_node(node)
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()
     return code
 
