@@ -74,13 +74,18 @@ def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
     return codes
 
 
+def node_log(log_dir: str | Path, name: str) -> Path:
+    """Where `launch` writes a node's output ('glider1/pump_node' -> glider1_pump_node.log)."""
+    return Path(log_dir) / f"{name.replace('/', '_')}.log"
+
+
 def failed_nodes(result: dict, lines: int = 40) -> str:
     """The nodes of a `launch` result that exited with a non-zero code (-9: killed at the stop),
     each with the end of its log (where a hung shutdown has printed its stacks); '' when none."""
     out = []
     for name, code in result["exit_codes"].items():
         if code != 0:
-            log = Path(result["logs"]) / f"{name.replace('/', '_')}.log"
+            log = node_log(result["logs"], name)
             tail = log.read_text(errors="replace").splitlines()[-lines:] if log.exists() else []
             out.append(f"{name} exited with {code}; {log}:\n" + "\n".join(tail))
     return "\n".join(out)
@@ -188,7 +193,7 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name, cmd):
-        log = open(log_dir / f"{name.replace('/', '_')}.log", "w")
+        log = open(node_log(log_dir, name), "w")
         procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
 
     t0 = time.perf_counter()

@@ -189,7 +189,7 @@ sys.exit(common.run_nodes([Stuck]))
 def test_a_node_whose_shutdown_hangs_logs_its_stacks_before_the_launcher_kills_it(tmp_path):
     """run_nodes arms faulthandler at the first Ctrl-C: a node still shutting down ACK_TIMEOUT_S +
     SHUTDOWN_REPORT_S later prints every thread's stack to its log, before the launcher's SIGKILL
-    (STOP_TIMEOUT_S after SIGINT). Two CI runs lost a node that way with nothing in its log."""
+    (STOP_TIMEOUT_S after SIGINT). A CI run (2026-12-19) lost a node that way with nothing in its log."""
     from glider_sim.launcher import STOP_TIMEOUT_S
     from glider_sim.nodes.common import ACK_TIMEOUT_S, SHUTDOWN_REPORT_S
     assert ACK_TIMEOUT_S + SHUTDOWN_REPORT_S < STOP_TIMEOUT_S

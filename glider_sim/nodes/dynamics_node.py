@@ -200,19 +200,16 @@ class SimulatedVehicle:
                 deaf |= subs & keys
         return subscribed_to_status - deaf
 
-    def recorder_subscribed(self, with_controllers: bool, controller_listens: bool) -> bool:
+    def recorder_subscribed(self, with_controllers: bool) -> bool:
         """The recorder subscribes to this vehicle's topics (and the node's publishers have matched
         it: a volatile writer sends nothing to a reader it has not matched yet), to the actuator
         commands and to the controller's acks and mission state. A topic nobody publishes yet is not
-        waited for (the recorder subscribes once a writer offers it, as rosbag2 does), except the acks
-        once a controller listens: their writer is on its way, and the ack of t = 0 must be recorded."""
+        waited for: the recorder subscribes once a writer offers it (as rosbag2 does)."""
         topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.sim.actuators)
         if with_controllers:
             topics += (names.TICK_ACK, names.MISSION_STATE)
         for topic in map(self.topic, topics):
             if self.node.count_publishers(topic) == 0:
-                if topic == self.topic(names.TICK_ACK) and controller_listens:
-                    return False
                 continue
             infos = self.node.get_subscriptions_info_by_topic(topic)
             if not any(info.node_name == names.RECORDER_READER for info in infos):
@@ -346,21 +343,21 @@ class DynamicsNode(Node):
     def _check_graph(self) -> None:
         nodes = {f"{ns.rstrip('/')}/{n}".lstrip("/") for n, ns in self.get_node_names_and_namespaces()}
         present = names.RECORDER_READER in nodes
-        starting = self.protocol.phase == "start"
-        listening = set()
-        ready = present
-        if starting:
+        if self.protocol.phase == "start":
             controllers = bool(self.protocol.controllers)
-            for v in self.vehicles:
-                heard = v.listening(self.controller_names)
-                listening |= heard
-                ready = ready and v.recorder_subscribed(controllers, bool(heard))
-        if present and not self.protocol.recorder_present and not starting:
+            ready = present and all(v.recorder_subscribed(controllers) for v in self.vehicles)
+        else:
+            ready = present
+        if present and not self.protocol.recorder_present and self.protocol.phase != "start":
             self.get_logger().info("a recorder joined: /clock now waits for what it has written")
         elif self.protocol.recorder_present and not present:
             self.get_logger().warning("the recorder left the graph: no longer waiting for it")
         left = self.protocol.left
-        self.protocol.graph(nodes, present, ready, listening if starting else None)
+        listening = set()
+        if self.protocol.phase == "start":
+            for v in self.vehicles:
+                listening |= v.listening(self.controller_names)
+        self.protocol.graph(nodes, present, ready, listening if self.protocol.phase == "start" else None)
         for name in sorted(self.protocol.left - left):
             self.get_logger().info(f"{name} left the graph: its ticks are no longer waited for")
         for v in self.vehicles:
