@@ -259,6 +259,44 @@ def test_a_clock_sent_before_the_recorder_matched_its_writer_is_recorded(tmp_pat
             _kill(proc)
 
 
+def test_unstamped_messages_taken_before_clock_is_subscribed_wait_for_its_history(tmp_path, monkeypatch):
+    """A /clock writer that appears between two discovery passes, after the depth writer: the depth
+    messages taken before the recorder subscribes to /clock wait for its (transient-local) history
+    and are logged at the /clock sent before each. They used to take the recorder's own clock, and
+    a graph bag lost the depth of t = 1 s and held that of t = 2 s twice (CI, 2026-12-19)."""
+    domain, ticks = 90, 20
+    bag_dir = tmp_path / "rec"
+    log_path = tmp_path / "recorder.log"
+    proc = None
+    with _ros(domain, monkeypatch, "test_clock_after_depth") as (node, executor):
+        depth_pub = node.create_publisher(Float64, DEPTH, recorded_qos(100))
+        try:
+            proc = _spawn("glider_sim.nodes.recorder_node",
+                          {"output": bag_dir, "discovery_period_s": 5.0}, domain, log_path)
+            _spin_until(executor, lambda: depth_pub.get_subscription_count() >= 1, 25.0, proc, log_path,
+                        "the recorder's depth subscription")
+            clock_pub = node.create_publisher(Clock, CLOCK, recorded_qos(100))
+            # the recorder's TimeSource matches the new writer; its next discovery pass is seconds away
+            _spin_until(executor, lambda: clock_pub.get_subscription_count() >= 1, 10.0, proc, log_path,
+                        "the recorder's TimeSource on /clock")
+            for k in range(1, ticks + 1):                     # a burst: many ticks in one take
+                clock_pub.publish(_clock(k * TICK_NS))
+                depth_pub.publish(Float64(data=_depth(k)))
+            assert "recording /clock" not in _log(log_path)   # the burst came before the subscription
+            _spin_until(executor, lambda: "recording /clock" in _log(log_path), 15.0, proc, log_path,
+                        "the recorder's /clock subscription")
+            time.sleep(1.0)
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(timeout=10) == 0, _log(log_path)
+        finally:
+            _kill(proc)
+    decoded = decode_bag(bag_dir)
+    depth = [(t, msg.data) for topic, _ty, t, msg in decoded if topic == DEPTH]
+    assert depth == [(k * TICK_NS, _depth(k)) for k in range(1, ticks + 1)], _log(log_path)
+    clock = [t for topic, _ty, t, _m in decoded if topic == CLOCK]
+    assert clock == [k * TICK_NS for k in range(1, ticks + 1)]
+
+
 def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):
     domain, ticks = 72, 40
     bag_dir = tmp_path / "killed"

@@ -181,3 +181,51 @@ def test_a_missing_scenario_names_the_folders_searched(terminal):
     assert "nowhere.yaml" in log and "not found; searched" in log
     for folder in (PARAMS.parent, terminal.cwd, PREFIX / "share/glider_sim/config/missions"):
         assert str(folder) in log, folder
+
+
+@pytest.mark.parametrize("terminal", [91], indirect=True)
+def test_dynamics_node_waits_until_the_recorder_reads_clock_too(terminal):
+    """With wait_for_recorder, t = 0 waits until the recorder subscribes to /clock as well as to the
+    sensors: it times an unstamped message (depth) by the /clock sent before it. A recorder that
+    subscribed to depth first logged two depths at one tick (CI, 2026-12-19). Here a test node under the
+    recorder's reader name subscribes to every topic dynamics_node offers but /clock, then to /clock."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from glider_msgs_py import names
+    from glider_msgs_py.bag import message_class
+    client = RosClient(91)
+    reader = client.rclpy.create_node(names.RECORDER_READER, context=client.ctx)
+    client.executor.add_node(reader)
+    statuses = []
+    client.node.create_subscription(DiagnosticArray, names.STATUS, statuses.append, names.recorded_qos(100))
+    terminal.run("dynamics_node", "--ros-args", "-p", "wait_for_recorder:=true",
+                 "-p", "internal_actuators:=true")
+    subscribed = {}
+
+    def subscribe_all_but_clock() -> bool:
+        for topic, types in reader.get_topic_names_and_types():
+            offered = [i.qos_profile for i in reader.get_publishers_info_by_topic(topic)
+                       if i.node_name == "dynamics_node"]
+            skipped = (names.CLOCK, "/rosout", "/parameter_events", *subscribed)
+            if offered and topic not in skipped:
+                qos = names.reliable_qos(100)
+                if offered[0].reliability == ReliabilityPolicy.BEST_EFFORT:
+                    qos.reliability = ReliabilityPolicy.BEST_EFFORT
+                qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+                subscribed[topic] = reader.create_subscription(message_class(types[0]), topic,
+                                                               lambda _m: None, qos)
+        return {names.STATUS, names.DEPTH, names.ACTUATORS} <= set(subscribed)
+    try:
+        assert client.spin(60, until=subscribe_all_but_clock), sorted(subscribed)
+        assert not client.spin(6, until=lambda: statuses), terminal.log("dynamics_node")
+        assert "waiting for the recorder (wait_for_recorder is true)" in terminal.log("dynamics_node")
+        reader.create_subscription(Clock, names.CLOCK, lambda _m: None, names.recorded_qos(100))
+        assert client.spin(30, until=lambda: statuses), terminal.log("dynamics_node")
+        assert statuses[0].header.stamp.sec == 0 == statuses[0].header.stamp.nanosec      # t = 0 first
+    finally:
+        client.executor.remove_node(reader)
+        reader.destroy_node()
+        client.close()
+        assert terminal.ctrl_c("dynamics_node") == 0, terminal.log("dynamics_node")

@@ -208,15 +208,17 @@ class SimulatedVehicle:
         topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.sim.actuators)
         if with_controllers:
             topics += (names.TICK_ACK, names.MISSION_STATE)
-        for topic in map(self.topic, topics):
-            if self.node.count_publishers(topic) == 0:
-                continue
-            infos = self.node.get_subscriptions_info_by_topic(topic)
-            if not any(info.node_name == names.RECORDER_READER for info in infos):
-                return False
-            if topic in self.pub and self.pub[topic].get_subscription_count() < len(infos):
-                return False
-        return True
+        return all(recorder_reads(self.node, topic, self.pub.get(topic)) for topic in map(self.topic, topics)
+                   if self.node.count_publishers(topic) > 0)
+
+
+def recorder_reads(node: Node, topic: str, pub=None) -> bool:
+    """The recorder subscribes to `topic`, and `pub` (this node's writer of it, if any) has matched
+    every reader: a volatile writer sends nothing to a reader it has not matched yet."""
+    infos = node.get_subscriptions_info_by_topic(topic)
+    if not any(info.node_name == names.RECORDER_READER for info in infos):
+        return False
+    return pub is None or pub.get_subscription_count() >= len(infos)
 
 
 class DynamicsNode(Node):
@@ -345,7 +347,9 @@ class DynamicsNode(Node):
         present = names.RECORDER_READER in nodes
         if self.protocol.phase == "start":
             controllers = bool(self.protocol.controllers)
-            ready = present and all(v.recorder_subscribed(controllers) for v in self.vehicles)
+            # /clock too: the recorder times an unstamped message (depth) by the /clock sent before it
+            ready = (present and recorder_reads(self, names.CLOCK, self.clock_pub)
+                     and all(v.recorder_subscribed(controllers) for v in self.vehicles))
         else:
             ready = present
         if present and not self.protocol.recorder_present and self.protocol.phase != "start":

@@ -13,14 +13,14 @@ Parameters
                       SCHED_IDLE, only on CPU time the lockstep chain leaves free (normal
                       priority while starved of CPU), with the DDS threads at nice 10
 
-Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped
-messages (/clock, Header-first types) at their own stamp, others at the last /clock published
-before them (by source timestamp). The subscriptions sit on a second node, `recorder_node_reader`,
-that no executor spins, and a timer takes what they hold in batches: nothing runs per message, so
-the recorder wakes ~50 times a second instead of ~6000. At idle priority it also never takes a
-core from the lockstep chain. The subscriptions keep common.RECORD_DEPTH messages, and so do the
-graph's publishers, which also wait at exit until the recorder has them: the recorder may fall
-behind without losing data.
+Messages are taken serialized (raw CDR, never deserialized) and logged at sim time: stamped messages
+(/clock, Header-first types) at their own stamp, others at the last /clock published before them (by
+source timestamp; taken before /clock is subscribed, they wait for its history). The subscriptions
+sit on a second node, `recorder_node_reader`, that no executor spins, and a timer takes what they
+hold in batches: nothing runs per message, so the recorder wakes ~50 times a second instead of
+~6000. At idle priority it also never takes a core from the lockstep chain. The subscriptions keep
+common.RECORD_DEPTH messages, and so do the graph's publishers, which also wait at exit until the
+recorder has them: the recorder may fall behind without losing data.
 After each batch it publishes on /recorder/progress (std_msgs/Header, transient local) the last
 /clock it has written: dynamics_node runs at most `recorder_window_ticks` ahead of it (flow
 control), so however slow the recorder is, the graph slows down and nothing is lost.
@@ -183,7 +183,7 @@ class RecorderNode(Node):
                     batch.append((info["source_timestamp"], not is_clock, len(batch), topic, data))
         batch.sort()
         out = []
-        clocked = CLOCK in self._subs
+        clocked = self._clock_known()
         for sent, not_clock, _, topic, data in batch:
             if self._stamped[topic] and len(data) >= 12:
                 t = stamp_ns(data)
@@ -214,9 +214,17 @@ class RecorderNode(Node):
         self.last_take = time.monotonic()
         return len(batch)
 
+    def _clock_known(self) -> bool:
+        """Are unstamped messages timed by the recorded /clock? Also while a /clock writer is offered
+        that discovery has not subscribed to yet (writers appear between discovery passes): they wait
+        for its history rather than take the node's clock."""
+        if CLOCK in self._subs:
+            return True
+        return self._selected(CLOCK) and CLOCK not in self._failed and self.count_publishers(CLOCK) > 0
+
     def _publish_progress(self) -> None:
         """The last /clock written (or, when /clock is not recorded, the node's sim time)."""
-        if CLOCK in self._subs:
+        if self._clock_known():
             t = self._clock_sim[-1] if self._clock_sim else None
         else:
             t = self.get_clock().now().nanoseconds
