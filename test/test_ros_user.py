@@ -219,7 +219,9 @@ def test_dynamics_node_waits_until_the_recorder_reads_clock_too(terminal):
         return {names.STATUS, names.DEPTH, names.ACTUATORS} <= set(subscribed)
     try:
         assert client.spin(60, until=subscribe_all_but_clock), sorted(subscribed)
-        assert not client.spin(6, until=lambda: statuses), terminal.log("dynamics_node")
+        # still subscribing to any topic offered late: only /clock is left out
+        assert not client.spin(6, until=lambda: subscribe_all_but_clock() and statuses), \
+            terminal.log("dynamics_node")
         assert "waiting for the recorder (wait_for_recorder is true)" in terminal.log("dynamics_node")
         reader.create_subscription(Clock, names.CLOCK, lambda _m: None, names.recorded_qos(100))
         assert client.spin(30, until=lambda: statuses), terminal.log("dynamics_node")

@@ -210,7 +210,7 @@ class RecorderNode(Node):
             write(topic, data, t)
         if len(self._clock_sent) > CLOCK_HISTORY:
             del self._clock_sent[:CLOCK_HISTORY // 2], self._clock_sim[:CLOCK_HISTORY // 2]
-        self._publish_progress()
+        self._publish_progress(clocked)
         self.last_take = time.monotonic()
         return len(batch)
 
@@ -222,9 +222,9 @@ class RecorderNode(Node):
             return True
         return self._selected(CLOCK) and CLOCK not in self._failed and self.count_publishers(CLOCK) > 0
 
-    def _publish_progress(self) -> None:
+    def _publish_progress(self, clocked: bool) -> None:
         """The last /clock written (or, when /clock is not recorded, the node's sim time)."""
-        if self._clock_known():
+        if clocked:
             t = self._clock_sim[-1] if self._clock_sim else None
         else:
             t = self.get_clock().now().nanoseconds
