@@ -362,9 +362,9 @@ def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
 
 def volatile_writers(bag: str | Path) -> dict[str, list[str]]:
     """Topics of a recorded bag with a writer that offered volatile durability (or with no offered
-    QoS recorded, listed with []): what such a writer
-    sent before the recorder's reader matched it is lost (the recorder subscribes once a writer offers
-    a topic). {} when every writer keeps its history for a late reader (names.recorded_qos)."""
+    QoS recorded, listed with []): what such a writer sent before the recorder's reader matched it
+    is lost (the recorder subscribes once a writer offers a topic). {} when every writer keeps its
+    history for a late reader (names.recorded_qos)."""
     out = {}
     for entry in read_metadata(bag)["topics_with_message_count"]:
         meta = entry["topic_metadata"]

@@ -263,7 +263,7 @@ def test_unstamped_messages_taken_before_clock_is_subscribed_wait_for_its_histor
     """A /clock writer that appears between two discovery passes, after the depth writer: the depth
     messages taken before the recorder subscribes to /clock wait for its (transient-local) history
     and are logged at the /clock sent before each. They used to take the recorder's own clock, and
-    a graph bag lost the depth of t = 1 s and held that of t = 2 s twice (CI, 2026-12-19)."""
+    a graph bag lacked the depth of t = 1 s and held another tick's twice (CI, 2026-12-19)."""
     domain, ticks = 90, 20
     bag_dir = tmp_path / "rec"
     log_path = tmp_path / "recorder.log"
