@@ -1,0 +1,152 @@
+"""Flies a Slocum mission on the engine (no ROS): every u_cycle_time the layered control gets the glider's
+variables from the simulated sensors and its c_* commands go to the simulated actuators. The run's table
+uses the names of a Slocum dbd file (m_present_time in epoch seconds, positions in DDMM.mmm)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from glider_sim.config import Section
+from glider_sim.environment import Environment
+from glider_sim.frames import latlon_from_local
+from glider_sim.simulator import Simulator
+
+from .control import SURFACE_DEPTH_M, LayeredControl
+from .reader import Mission, deg_to_ddmm
+
+COLUMNS = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_heading", "m_ballast_pumped",
+           "c_ballast_pumped", "m_battpos", "c_battpos", "m_fin", "c_fin", "c_pitch", "m_lat", "m_lon",
+           "m_gps_lat", "m_gps_lon", "m_water_vx", "m_water_vy", "m_altitude", "m_x_lmc", "m_y_lmc",
+           "m_speed", "m_avg_speed", "m_dist_to_wpt", "c_wpt_lat", "c_wpt_lon", "m_water_depth",
+           "x_true_lat", "x_true_lon")
+
+
+@dataclass
+class Start:
+    """Where and when the mission starts; `current`: the true depth-averaged current (east, north) m/s of
+    the simulated sea; `water_v`: the glider's own estimate (m_water_vx, m_water_vy) at the start;
+    `water_depth_m`: a level seabed (None: no seabed); `actuators`: engine positions at the start."""
+    t0: float
+    lat: float
+    lon: float
+    current: tuple[float, float] = (0.0, 0.0)
+    water_v: tuple[float, float] = (0.0, 0.0)
+    water_depth_m: float | None = None
+    initial_wpt: int | None = None
+    cycle_start: float | None = None
+    heading_deg: float = 0.0
+    avg_speed: float = 0.25
+    density: tuple[list, list] | None = None          # (depth_m, density_kgm3) table; None: the vehicle's
+    actuators: dict = field(default_factory=dict)
+
+
+class Channel:
+    """A dbd channel of an engine actuator column: channel = column / scale + offset (vehicle `logging:`)."""
+
+    def __init__(self, vehicle, column: str, default: tuple[str, float, float]):
+        self.name, self.scale, self.offset = vehicle.logging.get(column, default)
+
+    def to_dbd(self, v: float) -> float:
+        return v / self.scale + self.offset
+
+    def to_engine(self, v: float) -> float:
+        return self.scale * (v - self.offset)
+
+
+def environment(vehicle, start: Start) -> Environment:
+    data = {"origin_lat_deg": start.lat, "origin_lon_deg": start.lon,
+            "density": {"kind": "constant", "value_kgm3": vehicle.reference_density},
+            "current": {"kind": "uniform", "north_mps": start.current[1], "east_mps": start.current[0]}}
+    if start.density is not None:
+        data["density"] = {"kind": "table", "depth_m": list(start.density[0]),
+                           "density_kgm3": list(start.density[1])}
+    if start.water_depth_m is not None:
+        data["seabed"] = {"kind": "constant", "depth_m": float(start.water_depth_m)}
+    return Environment.from_config(Section(data, "<slocum start>", "environment"))
+
+
+class SlocumRun:
+    """The engine with the layered control in the loop; `rows` holds one dbd-named row per control cycle."""
+
+    def __init__(self, mission: Mission, vehicle, start: Start, seed: int = 0):
+        self.mission, self.vehicle, self.start = mission, vehicle, start
+        self.env = environment(vehicle, start)
+        self.sim = Simulator(vehicle, self.env, seed=seed)
+        self.battpos = Channel(vehicle, "battery_mm", ("m_battpos", 1.0, 0.0))
+        self.pump = Channel(vehicle, "pump_cc", ("m_ballast_pumped", 1.0, 0.0))
+        self.fin = Channel(vehicle, "rudder_deg", ("m_fin", 1.0, 0.0))
+        acts = self.sim.actuators
+        limits = {"c_ballast_pumped": (acts["pump"].lo, acts["pump"].hi),
+                  "c_battpos": tuple(sorted(self.battpos.to_dbd(v) for v in (acts["battery"].lo,
+                                                                           acts["battery"].hi)))}
+        init = {"pump": acts["pump"].hi, "battery": acts["battery"].hi}   # surface attitude, full buoyancy
+        init.update(start.actuators)
+        self.sim.reset(heading_deg=start.heading_deg, actuators=init)
+        self.ctl = LayeredControl(mission, start.t0, start.lat, start.lon, start.water_v, start.initial_wpt,
+                                  start.cycle_start, limits, start.avg_speed)
+        self.rows: list[dict] = []
+
+    def glider_vars(self, reading: dict) -> dict:
+        """The glider's view: sensor readings and reported actuator positions, under their dbd names."""
+        pos = self.sim.actuator_positions()
+        gps = reading["gps"]
+        return {"m_present_time": self.start.t0 + self.sim.t, "m_depth": reading["depth_m"],
+                "m_altitude": reading["altitude_m"], "m_pitch": reading["pitch_rad"],
+                "m_roll": reading["roll_rad"], "m_heading": reading["heading_rad"],
+                "m_battpos": self.battpos.to_dbd(pos["battery"]),
+                "m_ballast_pumped": self.pump.to_dbd(pos["pump"]),
+                "m_fin": math.radians(pos["rudder"]) if "rudder" in pos else math.nan,
+                "m_gps_lat": gps["lat_deg"] if gps else None, "m_gps_lon": gps["lon_deg"] if gps else None}
+
+    def run(self, hours: float, until_fix_hours: float = 0.0) -> "SlocumRun":
+        """Fly `hours`; with `until_fix_hours` > 0 keep flying (up to that much longer) until the glider has
+        a GPS fix at a surfacing that started after `hours`."""
+        sim, ctl = self.sim, self.ctl
+        dt = ctl.cycle_s
+        t_end = (hours + until_fix_hours) * 3600.0
+        t_soft = hours * 3600.0
+        while sim.t < t_end - 1e-9 and ctl.done is None:
+            if sim.t >= t_soft - 1e-9 and (until_fix_hours <= 0 or self.surfaced_with_fix()):
+                break
+            g = self.glider_vars(sim.sample_sensors())
+            c = ctl.cycle(g)
+            if c.c_ballast_pumped is not None:
+                sim.command("pump", self.pump.to_engine(c.c_ballast_pumped))
+            if c.c_battpos is not None:
+                sim.command("battery", self.battpos.to_engine(c.c_battpos))
+            if c.c_fin is not None and "rudder" in sim.actuators:
+                sim.command("rudder", math.degrees(c.c_fin))
+            self.rows.append(self.row(g, c))
+            sim.step(min(dt, t_end - sim.t))
+        return self
+
+    def row(self, g: dict, c) -> dict:
+        ctl, st = self.ctl, self.sim.state()
+        lat, lon = ctl.position()
+        true_lat, true_lon = latlon_from_local(st.north_m, st.east_m, self.start.lat, self.start.lon)
+        ddmm = (lambda v: deg_to_ddmm(v) if v is not None else math.nan)      # noqa: E731
+        acts = self.sim.actuators
+        r = {k: g[k] for k in ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "m_battpos",
+                               "m_ballast_pumped", "m_fin", "m_altitude")}
+        r.update({"c_heading": c.c_heading, "c_fin": c.c_fin, "c_pitch": c.c_pitch,
+                  "c_battpos": self.battpos.to_dbd(acts["battery"].target),
+                  "c_ballast_pumped": self.pump.to_dbd(acts["pump"].target),
+                  "m_lat": deg_to_ddmm(lat), "m_lon": deg_to_ddmm(lon),
+                  "m_gps_lat": ddmm(g["m_gps_lat"]), "m_gps_lon": ddmm(g["m_gps_lon"]),
+                  "m_water_vx": ctl.water_vx, "m_water_vy": ctl.water_vy, "m_x_lmc": ctl.x_lmc,
+                  "m_y_lmc": ctl.y_lmc, "m_speed": ctl.speed, "m_avg_speed": ctl.avg,
+                  "m_dist_to_wpt": ctl.dist_to_wpt if math.isfinite(ctl.dist_to_wpt) else math.nan,
+                  "c_wpt_lat": ddmm(ctl.c_wpt[0]) if ctl.c_wpt else math.nan,
+                  "c_wpt_lon": ddmm(ctl.c_wpt[1]) if ctl.c_wpt else math.nan,
+                  "m_water_depth": st.seabed_depth_m if math.isfinite(st.seabed_depth_m) else math.nan,
+                  "x_true_lat": deg_to_ddmm(true_lat), "x_true_lon": deg_to_ddmm(true_lon)})
+        r.update(ctl.states())
+        return r
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return COLUMNS + tuple(self.ctl.states())
+
+    def surfaced_with_fix(self) -> bool:
+        """At the surface with a GPS fix since it came up."""
+        return self.sim.x[2] < SURFACE_DEPTH_M and self.ctl.last_fix_t >= self.ctl.last_surfaced_t
