@@ -102,7 +102,13 @@ def _mission_report(track, mission, out_dir) -> None:
 
 
 def _mission(args) -> int:
-    """The mission controller on the engine (no ROS): summary and plots."""
+    """The mission controller on the engine (no ROS): summary and plots; --slocum flies a Slocum .mi file."""
+    if args.slocum:
+        from glider_control.slocum import cli as slocum_cli
+        return slocum_cli.run(args)
+    if not args.config:
+        print("error: mission needs --config YAML or --slocum MI")
+        return 2
     from glider_control import report
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
@@ -226,14 +232,17 @@ def main(argv=None) -> int:
     p.add_argument("--rate", type=float, default=1.0, help="playback rate; 0 = as fast as possible")
     p.set_defaults(func=_replay)
     p = sub.add_parser("mission",
-                       help="run a mission (config/missions/*.yaml) on the engine: summary and plots")
-    p.add_argument("--config", required=True, help="mission YAML")
+                       help="run a mission (config/missions/*.yaml, or a Slocum .mi with --slocum) on the "
+                            "engine: summary and plots")
+    p.add_argument("--config", help="mission YAML")
     p.add_argument("--out", default="mission_out", help="folder for the plots")
     p.add_argument("--table", help="also write the measured-data table (CSV) of what the controller "
                                    "received: sensor readings, reported actuators, every GPS fix (for "
                                    "`glider-sim gap`)")
     p.add_argument("--table-period-s", type=float, help="row interval of --table (default: output_period_s)")
     p.add_argument("--seed", type=int, help="sensor-noise seed (default: the mission file's)")
+    from glider_control.slocum.cli import add_arguments as slocum_arguments
+    slocum_arguments(p)
     p.set_defaults(func=_mission)
     p = sub.add_parser("demo",
                        help="run the default virtual mooring through the ROS 2 graph: bag, summary, plots")

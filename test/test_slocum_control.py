@@ -60,10 +60,12 @@ def test_dive_stops_on_altitude_and_on_hover():
     ctl.cycle(g(0, 0.0, fix=(54.33, 7.41)))
     yo = next(b for b in ctl.behaviors if b.name == "yo")
     ctl.cycle(g(4, 0.5))
-    ctl.cycle(g(8, 10.0, altitude=4.5))
-    assert yo.leg == 0
-    ctl.cycle(g(12, 10.5, altitude=3.9))                                 # d_target_altitude 4 m
-    assert yo.leg == 1
+    legs = []
+    for k, alt in enumerate((6.0, 5.0, 3.9, 3.8, 3.7)):
+        ctl.cycle(g(8 + 4 * k, 10.0 + k, altitude=alt))
+        legs.append(yo.leg)
+    # d_target_altitude 4 m on m_altitude, the mean of the last 3 good readings (u_alt_reqd_good_in_a_row)
+    assert legs == [0, 0, 0, 0, 1]
     ctl2 = small()
     ctl2.cycle(g(0, 0.0, fix=(54.33, 7.41)))
     yo2 = next(b for b in ctl2.behaviors if b.name == "yo")

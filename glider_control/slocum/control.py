@@ -38,7 +38,8 @@ PITCH_GAIN = 0.4            # [gs] glidersim's pitch PID: inches of battpos per 
 PITCH_DEADBAND_RAD = 0.0524  # [estimate] 3 deg: the servo on pitch holds the battery inside this error
 FORWARD = math.inf          # battery fully forward / pump fully out: clipped to the glider's limits
 AVG_SPEED_ALPHA = 0.001     # [estimate] m_avg_speed: a running mean of m_speed over hours of cycles
-DEFAULTS = {"u_cycle_time": 4.0, "u_use_current_correction": 0.0}   # Slocum masterdata defaults
+DEFAULTS = {"u_cycle_time": 4.0, "u_use_current_correction": 0.0,     # Slocum masterdata defaults
+            "u_alt_reqd_good_in_a_row": 3.0}
 
 
 @dataclass
@@ -386,6 +387,7 @@ class LayeredControl:
         self.last_t = t0
         self.last_depth = math.nan
         self.depth_rate = 0.0
+        self.alt_raw: list[float] = []
         self.behaviors = [CLASSES[b.name](b, self, i) for i, b in enumerate(mission.behaviors)]
         for b in self.behaviors:
             if cycle_start is not None:
@@ -459,7 +461,15 @@ class LayeredControl:
         return math.atan2(dx, dy) % (2 * math.pi)
 
     # ---- the cycle ---------------------------------------------------------------------------
+    def altitude(self, raw: float) -> float:
+        """m_altitude: the mean of the last u_alt_reqd_good_in_a_row good raw readings when that many came
+        in a row, else NaN (Slocum Operators Manual, altimeter)."""
+        n = max(int(self.u["u_alt_reqd_good_in_a_row"]), 1)
+        self.alt_raw = (self.alt_raw + [raw])[-n:] if math.isfinite(raw) and raw > 0 else []
+        return sum(self.alt_raw) / n if len(self.alt_raw) == n else math.nan
+
     def cycle(self, g: dict) -> Commands:
+        g = dict(g, m_altitude=self.altitude(g["m_altitude"]))
         t = g["m_present_time"]
         self.dead_reckon(g, t - self.last_t)
         self.last_t = t

@@ -25,6 +25,9 @@ from .run import Start
 
 UNDERWATER_M = 1.0          # deeper than this counts as underwater (time underwater, surfacing)
 TURN_PROMINENCE_M = 5.0     # an inflection: the depth turns by more than this before turning back
+ALTIMETER_RANGE_M = 30.0    # altitudes beyond this are not used for the seabed (Slocum altimeter, ~30 m)
+SEABED_GRID_M = 1000.0      # spacing of the seabed grid of a replay
+SEABED_HALF_WIDTH_M = 20000.0   # its extent about the start fix (held beyond)
 SURFACE_STAY_S = 60.0       # a top spent longer than this above UNDERWATER_M is a surfacing, not a turn
 SEGMENT_RE = re.compile(r"(.*-)(\d+)-(\d+)-(\d+)\.[a-z]bd$")
 
@@ -52,7 +55,8 @@ def real_table(pattern: str) -> dict[str, np.ndarray]:
     t, z = _get(dbd, "m_depth")
     out = {"m_present_time": t, "m_depth": z}
     for name in ("m_heading", "c_heading", "m_altitude", "m_water_vx", "m_water_vy", "m_avg_speed",
-                 "m_ballast_pumped", "m_battpos", "c_wpt_lat", "c_wpt_lon", "m_dist_to_wpt"):
+                 "m_ballast_pumped", "m_battpos", "c_wpt_lat", "c_wpt_lon", "m_dist_to_wpt", "m_lat",
+                 "m_lon"):
         tt, v = _get(dbd, name)
         out["raw_" + name] = (tt, v)
         if len(tt) < 2:
@@ -100,6 +104,28 @@ def density_table(ctd, lat: float, lon: float) -> tuple[list, list] | None:
     return (depths, dens) if len(depths) >= 2 else None
 
 
+def seabed_grid(t_alt: np.ndarray, water: np.ndarray, t0: float, lat0: float, lon0: float,
+                end: tuple[float, float, float]):
+    """The seabed under the segment as a slope along the track and level across it: depth = a + b s, s the
+    distance along the line from the start fix to the surfacing fix `end` (t, lat, lon), where the glider
+    is placed at a constant speed over ground between the two fixes (its dead reckoning carries the old
+    current estimate and does not place it better); a least-squares fit of the water depths `water`
+    (m_depth + m_altitude at the altimeter's times `t_alt`), clipped to the measured range, as a
+    SEABED_GRID_M grid (north_m, east_m, depth_m[n][e]) about the start."""
+    un, ue = local_from_latlon(end[1], end[2], lat0, lon0)
+    length = math.hypot(un, ue)
+    if len(water) < 10 or length < 100.0:
+        return None
+    un, ue = un / length, ue / length
+    along = np.clip((t_alt - t0) / (end[0] - t0), 0.0, 1.0) * length
+    depth = water
+    (a, b), *_ = np.linalg.lstsq(np.column_stack([np.ones(len(water)), along]), depth, rcond=None)
+    axis = np.arange(-SEABED_HALF_WIDTH_M, SEABED_HALF_WIDTH_M + 1.0, SEABED_GRID_M)
+    rows = [[float(np.clip(a + b * (nn * un + ee * ue), depth.min(), depth.max())) for ee in axis]
+            for nn in axis]
+    return axis.tolist(), axis.tolist(), rows
+
+
 def previous_trigger(path: str) -> float | None:
     """When the newest earlier full-resolution segment of the same mission started its last surfacing
     (x_surface_active rising above 0), or None."""
@@ -144,13 +170,18 @@ def replay_start(mission: Mission, pattern: str, case: str = "hindcast") -> tupl
     _, vy = real["raw_m_water_vy"]
     own = (float(vx[0]), float(vy[0])) if len(vx) else (0.0, 0.0)
     sea = (float(vx[-1]), float(vy[-1])) if case == "hindcast" and len(vx) else own
-    alt = real["m_altitude"]
-    ok = np.isfinite(alt) & (alt > 0.5) & (alt < 30.0)
-    water = float(np.median(real["m_depth"][ok] + alt[ok])) if ok.any() else None
+    ta, alt = real["raw_m_altitude"]
+    ok = np.isfinite(alt) & (alt > 0.5) & (alt < ALTIMETER_RANGE_M)
+    ta, water_depths = ta[ok], alt[ok] + np.interp(ta[ok], t, real["m_depth"])
+    water = float(np.median(water_depths)) if ok.any() else None
+    after = np.where(tf > t[np.nan_to_num(real["m_depth"]) > UNDERWATER_M][-1])[0]
+    k = after[0] if len(after) else len(tf) - 1
+    end_fix = (float(tf[k]), float(lat[k]), float(lon[k]))
+    seabed = seabed_grid(ta, water_depths, float(t[0]), float(lat[0]), float(lon[0]), end_fix)
     first = lambda name, default: (float(real["raw_" + name][1][0])            # noqa: E731
                                    if len(real["raw_" + name][1]) else default)
     start = Start(t0=float(t[0]), lat=float(lat[0]), lon=float(lon[0]), current=sea, water_v=own,
-                  water_depth_m=water,
+                  water_depth_m=water, seabed_grid=seabed,
                   initial_wpt=waypoint_index(mission, real, float(lat[0]), float(lon[0])),
                   cycle_start=previous_trigger(real["files"][0]),
                   heading_deg=math.degrees(float(np.nanmedian(real["m_heading"][:5]))),

@@ -21,6 +21,17 @@ COLUMNS = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_hea
            "x_true_lat", "x_true_lon")
 
 
+def write_flight(path, rows: list[dict], columns, metadata: dict) -> None:
+    """The flight table as CSV with `# key: value` metadata lines; 10 significant digits keep DDMM.mmm
+    positions to the centimetre and epoch times to the millisecond; None is written as nan."""
+    with open(path, "w") as fh:
+        for k, v in metadata.items():
+            fh.write(f"# {k}: {v}\n")
+        fh.write(",".join(columns) + "\n")
+        for r in rows:
+            fh.write(",".join("nan" if r.get(c) is None else f"{float(r[c]):.10g}" for c in columns) + "\n")
+
+
 @dataclass
 class Start:
     """Where and when the mission starts; `current`: the true depth-averaged current (east, north) m/s of
@@ -37,6 +48,8 @@ class Start:
     heading_deg: float = 0.0
     avg_speed: float = 0.25
     density: tuple[list, list] | None = None          # (depth_m, density_kgm3) table; None: the vehicle's
+    seabed_grid: tuple[list, list, list] | None = None   # (north_m, east_m, depth_m[n][e]) about the start;
+                                                         # overrides water_depth_m
     actuators: dict = field(default_factory=dict)
 
 
@@ -60,7 +73,11 @@ def environment(vehicle, start: Start) -> Environment:
     if start.density is not None:
         data["density"] = {"kind": "table", "depth_m": list(start.density[0]),
                            "density_kgm3": list(start.density[1])}
-    if start.water_depth_m is not None:
+    if start.seabed_grid is not None:
+        north, east, depth = start.seabed_grid
+        data["seabed"] = {"kind": "grid", "north_m": list(north), "east_m": list(east),
+                          "depth_m": [list(r) for r in depth]}
+    elif start.water_depth_m is not None:
         data["seabed"] = {"kind": "constant", "depth_m": float(start.water_depth_m)}
     return Environment.from_config(Section(data, "<slocum start>", "environment"))
 
@@ -149,4 +166,6 @@ class SlocumRun:
 
     def surfaced_with_fix(self) -> bool:
         """At the surface with a GPS fix since it came up."""
-        return self.sim.x[2] < SURFACE_DEPTH_M and self.ctl.last_fix_t >= self.ctl.last_surfaced_t
+        ctl = self.ctl
+        return self.sim.x[2] < SURFACE_DEPTH_M and math.isfinite(ctl.last_surfaced_t) and \
+            ctl.last_fix_t >= ctl.last_surfaced_t
