@@ -1,0 +1,112 @@
+"""A Slocum mission flown on the engine and through `glider-sim mission --slocum`: the layered control
+in the loop, the dbd-named table and plots, and the hindcast replay of a real comet 2019 segment."""
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glider_control.slocum.reader import ddmm_to_deg, read_mission
+from glider_control.slocum.replay import inflections, metrics
+from glider_control.slocum.run import SlocumRun, Start
+from glider_sim.vehicle import load_vehicle
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "test" / "data" / "slocum"
+G2 = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"
+COMET = Path("/work/shared/data/slocum/comet2019")
+T0 = 1566395646.0                                        # 2019-08-21 13:54:06 UTC
+REQUIRED = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_heading", "m_ballast_pumped",
+            "c_ballast_pumped", "m_battpos", "c_battpos", "m_fin", "c_fin", "m_lat", "m_lon", "m_gps_lat",
+            "m_gps_lon", "m_water_vx", "m_water_vy", "m_altitude", "m_x_lmc", "m_y_lmc")
+
+
+def read_csv(path):
+    lines = [line for line in Path(path).read_text().splitlines() if not line.startswith("#")]
+    rows = list(csv.DictReader(lines))
+    return rows[0].keys(), {k: [float(r[k]) for r in rows] for k in rows[0]}
+
+
+def test_small_mission_flies_on_the_engine():
+    """Four half yos between 2 m and 20 m (30 m of water); the start is waypoint 0, so the glider steers to
+    waypoint 1, 1.85 km north; then the stack-idle surfacing quits the mission."""
+    mission = read_mission(DATA / "missions" / "small.mi")
+    start = Start(t0=T0, lat=54.3333, lon=7.41667, water_depth_m=30.0)   # 7 deg 25' E, 54 deg 20' N
+    run = SlocumRun(mission, load_vehicle(G2), start).run(3.0)
+    assert run.ctl.done == "mission complete (surface end_action quit)"
+    rows = run.rows
+    t = [r["m_present_time"] for r in rows]
+    z = [r["m_depth"] for r in rows]
+    turns = inflections(np.array(t), np.array(z))
+    assert [k for _, _, k in turns] == ["bottom", "top", "bottom"]
+    assert 20.0 <= turns[0][1] <= 21.5 and 20.0 <= turns[2][1] <= 21.5      # d_target_depth 20 m
+    assert 0.8 <= turns[1][1] <= 2.0                                         # c_target_depth 2 m
+    assert {r["c_ballast_pumped"] for r in rows} <= {-233.0, 233.0}          # 1000 clipped to the pump
+    dive = [r for r in rows if r["m_depth"] > 5]
+    assert all(abs(r["m_battpos"] - 0.405) < 0.03 for r in dive)             # d_/c_pitch_value 0.405 in
+    heading = [math.degrees(r["c_heading"]) % 360 for r in dive if r["c_heading"] is not None]
+    assert heading and all(min(h, 360 - h) < 3.0 for h in heading)           # due north, no current
+    assert rows[-1]["m_depth"] < 0.5
+    assert any(e == "waypoint 0 achieved" for _, e in run.ctl.events)
+    lat_end = ddmm_to_deg(rows[-1]["x_true_lat"])
+    assert lat_end > 54.3333 + 0.001                                         # went north (> 110 m)
+
+
+def test_cli_writes_dbd_named_table_and_plots(tmp_path):
+    out = tmp_path / "run"
+    args = ["mission", "--slocum", DATA / "missions" / "small.mi", "--vehicle", G2, "--start-lat", "54.3333",
+            "--start-lon", "7.41667", "--start-time", "2019-08-21T13:54:06Z", "--hours", "0.5",
+            "--water-depth", "30", "--out", out]
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    header, col = read_csv(out / "flight.csv")
+    assert set(REQUIRED) <= set(header)
+    assert any(h.startswith("b_3_yo_state") for h in header)
+    assert col["m_present_time"][0] == pytest.approx(T0)                    # epoch seconds
+    assert col["m_present_time"][-1] - T0 < 1800.0 and col["m_depth"][-1] < 0.5   # quit at the surface
+    fix = [(a, b) for a, b in zip(col["m_gps_lat"], col["m_gps_lon"]) if math.isfinite(a)]
+    assert fix and ddmm_to_deg(fix[0][0]) == pytest.approx(54.3333, abs=1e-4)   # DDMM.mmm
+    assert ddmm_to_deg(fix[0][1]) == pytest.approx(7.41667, abs=1e-4)
+    assert max(col["m_depth"]) > 15.0
+    assert (out / "depth_profile.png").stat().st_size > 10000 and (out / "plan_view.png").exists()
+
+
+def test_cli_refuses_a_bad_mission_naming_file_and_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                           str(DATA / "missions" / "bad_enum.mi"), "--start-lat", "54", "--start-lon", "7",
+                           "--start-time", "2019-08-21T00:00:00", "--out", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "bad_enum.mi:21: start_when: prepare_to_dive value 3 is not implemented" in proc.stdout
+
+
+@pytest.mark.skipif(not COMET.is_dir(), reason="comet 2019 data not present")
+def test_replay_of_comet_156_against_the_real_file(tmp_path):
+    """The hindcast of nsb3 on segment 222-02-156: the real file's figures come from the dbd file; the
+    simulated ones are checked against the issue's targets where the replay meets them (time underwater,
+    top inflection depth)."""
+    out = tmp_path / "156"
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                           str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
+                           str(COMET / "dbd" / "comet-2019-222-02-156.[de]bd"), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    res = json.loads((out / "comparison.json").read_text())
+    real, sim = res["real"], res["sim"]
+    assert real["turns"] == 39 and real["bottom_m"] == pytest.approx(35.2, abs=0.1)
+    assert real["underwater_s"] == pytest.approx(9942, abs=5)
+    # the previous surfacing started in 222-02-154: the every-3-h surfacing timer is known
+    assert res["start"]["cycle_start"] == pytest.approx(1566405473.1, abs=1.0)
+    assert abs(sim["underwater_s"] / real["underwater_s"] - 1) < 0.05
+    assert abs(sim["top_m"] - real["top_m"]) < 2.0
+    assert res["surfacing_error_m"] == pytest.approx(res["surfacing_error_fraction"]
+                                                     * res["distance_made_good_m"])
+    header, col = read_csv(out / "flight.csv")
+    mine = metrics({k: np.array(v) for k, v in col.items()},
+                   ([], [], []))                                            # the same analysis on the CSV
+    assert mine["turns"] == sim["turns"]
