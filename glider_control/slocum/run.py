@@ -6,8 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from glider_sim import dynamics as dyn
 from glider_sim.config import Section
-from glider_sim.environment import Environment
+from glider_sim.environment import NO_SEABED_M, Environment
 from glider_sim.frames import latlon_from_local
 from glider_sim.simulator import Simulator
 
@@ -138,9 +139,11 @@ class SlocumRun:
         return self
 
     def row(self, g: dict, c) -> dict:
-        ctl, st = self.ctl, self.sim.state()
+        ctl, sim = self.ctl, self.sim
         lat, lon = ctl.position()
-        true_lat, true_lon = latlon_from_local(st.north_m, st.east_m, self.start.lat, self.start.lon)
+        north, east = float(sim.x[0]), float(sim.x[1])                # the true position (not the glider's)
+        true_lat, true_lon = latlon_from_local(north, east, self.start.lat, self.start.lon)
+        seabed = float(dyn.seabed_at(sim.sb_n, sim.sb_e, sim.sb_d, north, east))
         ddmm = (lambda v: deg_to_ddmm(v) if v is not None else math.nan)      # noqa: E731
         acts = self.sim.actuators
         r = {k: g[k] for k in ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "m_battpos",
@@ -155,7 +158,7 @@ class SlocumRun:
                   "m_dist_to_wpt": ctl.dist_to_wpt if math.isfinite(ctl.dist_to_wpt) else math.nan,
                   "c_wpt_lat": ddmm(ctl.c_wpt[0]) if ctl.c_wpt else math.nan,
                   "c_wpt_lon": ddmm(ctl.c_wpt[1]) if ctl.c_wpt else math.nan,
-                  "m_water_depth": st.seabed_depth_m if math.isfinite(st.seabed_depth_m) else math.nan,
+                  "m_water_depth": seabed if seabed < NO_SEABED_M else math.nan,
                   "x_true_lat": deg_to_ddmm(true_lat), "x_true_lon": deg_to_ddmm(true_lon)})
         r.update(ctl.states())
         return r

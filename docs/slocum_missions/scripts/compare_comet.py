@@ -1,0 +1,61 @@
+"""Fly the comet 2019 missions on their real segments (hindcast and forecast cases) with
+`glider-sim mission --slocum ... --replay`, and write docs/slocum_missions/comparison.md and the plots.
+
+    .venv/bin/python docs/slocum_missions/scripts/compare_comet.py [--data /work/shared/data/slocum/comet2019]
+"""
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
+ROOT = HERE.parent.parent
+SEGMENTS = [("222-02-154", "nsb3"), ("222-02-156", "nsb3"), ("218-00-034", "spiral")]
+
+
+def main() -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--data", default="/work/shared/data/slocum/comet2019")
+    args = p.parse_args()
+    data = Path(args.data)
+    sys.path.insert(0, str(ROOT))
+    from glider_control.slocum.cli import table_md
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for seg, mission in SEGMENTS:
+            for case in ("hindcast", "forecast"):
+                out = Path(tmp) / f"{seg}-{case}"
+                cmd = [sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                       str(data / mission / "missions" / f"{mission}.mi"), "--replay",
+                       str(data / "dbd" / f"comet-2019-{seg}.[de]bd"), "--case", case, "--out", str(out)]
+                subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+                results[(seg, case)] = json.loads((out / "comparison.json").read_text())
+                if case == "hindcast":
+                    for png in ("depth_profile.png", "plan_view.png"):
+                        (HERE / f"{seg}_{png}").write_bytes((out / png).read_bytes())
+    lines = ["# comet 2019: the missions flown on their real segments\n",
+             "Written by scripts/compare_comet.py. Each cell: real / simulated.\n"]
+    for case in ("hindcast", "forecast"):
+        lines.append(f"\n## {case}\n")
+        lines.append(table_md([(f"{seg} ({m})", results[(seg, case)]) for seg, m in SEGMENTS]))
+    lines.append("\n## start state read from each file\n")
+    for seg, _ in SEGMENTS:
+        st = results[(seg, "hindcast")]["start"]
+        fc = results[(seg, "forecast")]["start"]
+        lines.append(f"- {seg}: fix {st['lat']:.5f} N {st['lon']:.5f} E; sea current hindcast "
+                     f"({st['current'][0]:.3f}, {st['current'][1]:.3f}) m/s, forecast "
+                     f"({fc['current'][0]:.3f}, {fc['current'][1]:.3f}) m/s (east, north); glider's "
+                     f"m_water_vx/vy ({st['water_v'][0]:.3f}, {st['water_v'][1]:.3f}); waypoint "
+                     f"{st['initial_wpt']}; surfacing timer from " + ("the previous segment's trigger"
+                     if st["cycle_start"] else "the file start (no earlier trigger)"))
+    (HERE / "comparison.md").write_text("\n".join(lines) + "\n")
+    (HERE / "comparison.json").write_text(json.dumps({f"{s} {c}": r for (s, c), r in results.items()},
+                                                     indent=1, default=float))
+    print((HERE / "comparison.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
