@@ -1,9 +1,9 @@
 """Speed of a Slocum mission file flown on the engine: the real-time factor of comet's nsb3.mi (12 h of
 yos in 42 m of water, 4 s control cycle, the dbd-named table recorded), best of 3, beside the engine
 alone on the same vehicle and steps (a depth-switched yo, no layered control) measured in the same run.
-Goal: slocum_mission_rtf >= 20,000.
+Goal: slocum_mission_rtf >= 20,000. With --forecast also the wall time of a 50-member 12 h forecast.
 
-    .venv/bin/python bench/slocum_bench.py [--data /work/shared/data/slocum/comet2019]
+    .venv/bin/python bench/slocum_bench.py [--data /work/shared/data/slocum/comet2019] [--forecast]
 """
 from __future__ import annotations
 
@@ -55,7 +55,25 @@ def engine_alone_rtf(vehicle, hours: float, step_s: float, repeats: int = 3) -> 
     return hours * 3600.0 / best
 
 
+def slocum_forecast_seconds(data: str = "/work/shared/data/slocum/comet2019", members: int = 50,
+                            hours: float = 12.0, workers: int | None = None) -> dict:
+    """Wall time of `glider-sim forecast --slocum` from comet's last surfacing in 222-02-154: `members`
+    members of `hours` on a Dask LocalCluster (start-up included)."""
+    from glider_control.slocum.forecast import Spec, run_ensemble, start_from_dbd
+    mi = str(Path(data) / "nsb3" / "missions" / "nsb3.mi")
+    start = start_from_dbd(mi, str(Path(data) / "dbd" / "comet-2019-222-02-154.[de]bd"))
+    spec = Spec(mi, str(config_path("vehicles/slocum_g2_shallow.yaml")), start, hours)
+    t0 = time.perf_counter()
+    run_ensemble(spec, members, workers=workers)
+    return {f"slocum_forecast_{members}x{hours:g}h_s": round(time.perf_counter() - t0, 1)}
+
+
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
     p.add_argument("--data", default="/work/shared/data/slocum/comet2019")
-    print(json.dumps(slocum_mission_rtf(p.parse_args().data), indent=1))
+    p.add_argument("--forecast", action="store_true", help="also time the 50-member 12 h forecast")
+    a = p.parse_args()
+    out = slocum_mission_rtf(a.data)
+    if a.forecast:
+        out.update(slocum_forecast_seconds(a.data))
+    print(json.dumps(out, indent=1))

@@ -139,11 +139,17 @@ def previous_trigger(path: str) -> float | None:
         if mm and int(mm.group(4)) < int(seg):
             earlier.append((int(mm.group(4)), f))
     for _, f in sorted(earlier, reverse=True):
-        t, v = _get(_dbd([f]), "x_surface_active")
-        rises = t[1:][(v[1:] > 0) & (v[:-1] <= 0)]
-        if len(rises):
-            return float(rises[-1])
+        trigger = last_trigger(f)
+        if trigger is not None:
+            return trigger
     return None
+
+
+def last_trigger(path: str) -> float | None:
+    """The last surfacing trigger in the file (x_surface_active rising above 0), or None."""
+    t, v = _get(_dbd([path]), "x_surface_active")
+    rises = t[1:][(v[1:] > 0) & (v[:-1] <= 0)] if len(v) > 1 else []
+    return float(rises[-1]) if len(rises) else None
 
 
 def waypoint_index(mission: Mission, real: dict, lat: float, lon: float) -> int | None:

@@ -12,9 +12,15 @@ HELP = "ensemble forecast of a mission's surfacings in an ocean field (Dask): Ge
 
 def add_subcommand(sub) -> None:
     p = sub.add_parser("forecast", help=HELP, description=HELP)
-    p.add_argument("--mission", required=True, help="mission YAML (config/missions/*.yaml)")
-    p.add_argument("--start-lat", type=float, required=True, help="start position (the last GPS fix), deg N")
-    p.add_argument("--start-lon", type=float, required=True, help="start position, deg E")
+    p.add_argument("--mission", help="mission YAML (config/missions/*.yaml)")
+    p.add_argument("--slocum", metavar="MI", help="a Slocum .mi mission instead of --mission "
+                   "(glider_control.slocum.forecast)")
+    p.add_argument("--from-dbd", help="--slocum: start at the last surfacing of this dbd segment (its fix, "
+                   "time, m_water_vx/vy, water depth), instead of --start-lat/--start-lon/--start-time")
+    p.add_argument("--water-depth", type=float, help="--slocum: level seabed depth, m")
+    p.add_argument("--current", type=float, nargs=2, metavar=("EAST", "NORTH"), help="--slocum: current, m/s")
+    p.add_argument("--start-lat", type=float, help="start position (the last GPS fix), deg N")
+    p.add_argument("--start-lon", type=float, help="start position, deg E")
     p.add_argument(
         "--start-time",
         help="UTC start, ISO 8601 (default: the ocean block's start_time, else the "
@@ -60,6 +66,12 @@ def add_subcommand(sub) -> None:
 
 
 def _forecast(args) -> int:
+    if args.slocum:
+        from glider_control.slocum.forecast import run as slocum_forecast
+        return slocum_forecast(args)
+    if args.mission is None or args.start_lat is None or args.start_lon is None:
+        print("error: forecast needs --mission, --start-lat and --start-lon (or --slocum)")
+        return 2
     from ..config import ConfigError
     from .ensemble import forecast
     from .member import ForecastSetup, load_base, setup_paths
