@@ -14,6 +14,8 @@ from .reader import MissionError, ddmm_to_deg, read_mission
 from .replay import compare, replay_start
 from .run import SlocumRun, Start, write_flight
 
+DR_RESET_M = 50.0      # a dead-reckoning step longer than this in one cycle is a reset to a fix
+
 
 def add_arguments(p) -> None:
     p.add_argument("--slocum", metavar="MI", help="a Slocum .mi mission (its .ma files in ../mafiles)")
@@ -126,13 +128,17 @@ def plot(rows: list[dict], real: dict | None, out: Path) -> list[Path]:
     ax.set(xlabel="hours since start", ylabel="m_depth (m)", title="depth profile")
     ax.legend(loc="lower right")
     paths = [out / "depth_profile.png"]
-    fig.savefig(paths[0], dpi=110)
+    fig.savefig(paths[0], dpi=110, bbox_inches="tight")
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 6))
     def conv(k):
         return np.array([ddmm_to_deg(r[k]) if math.isfinite(r[k]) else np.nan for r in rows])
     ax.plot(conv("x_true_lon"), conv("x_true_lat"), color="C0", lw=1, label="simulated (true)")
-    ax.plot(conv("m_lon"), conv("m_lat"), color="C0", lw=0.8, ls="--", label="simulated dead reckoning")
+    dr_lat, dr_lon = conv("m_lat"), conv("m_lon")
+    x, y = np.array([r["m_x_lmc"] for r in rows]), np.array([r["m_y_lmc"] for r in rows])
+    reset = np.r_[False, np.hypot(np.diff(x), np.diff(y)) > DR_RESET_M]   # a fix restarted the reckoning
+    dr_lat[reset], dr_lon[reset] = np.nan, np.nan
+    ax.plot(dr_lon, dr_lat, color="C0", lw=0.8, ls="--", label="simulated dead reckoning")
     ax.plot(conv("m_gps_lon"), conv("m_gps_lat"), "o", color="C0", ms=3, label="simulated fixes")
     if real is not None:
         _, lat, lon = real["fixes"]
@@ -141,6 +147,6 @@ def plot(rows: list[dict], real: dict | None, out: Path) -> list[Path]:
     ax.set_aspect(1.0 / max(math.cos(math.radians(rows[0].get("x_true_lat", 0) / 100.0)), 0.1))
     ax.legend(fontsize=8)
     paths.append(out / "plan_view.png")
-    fig.savefig(paths[1], dpi=110)
+    fig.savefig(paths[1], dpi=110, bbox_inches="tight")
     plt.close(fig)
     return paths
