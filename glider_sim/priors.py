@@ -205,3 +205,12 @@ def write_calibration(raw: dict, vehicle, values: dict[str, float]) -> None:
     """Write calibrated values into a vehicle YAML mapping (raw), each where the vehicle file keeps it."""
     for name, value in values.items():
         CALIBRATABLE[name].write(raw, value, vehicle)
+
+
+def keep_class_priors(raw: dict, vehicle) -> None:
+    """Pin each prior's mean in a vehicle YAML mapping (raw) to the vehicle file's class value: a written
+    calibration changes the vehicle's own values, which a prior without `value` would otherwise follow, and
+    the next deployment starts from the class priors, not from this one's calibration."""
+    for name, entry in (raw.get("priors") or {}).items():
+        if isinstance(entry, dict) and name in vehicle.priors:
+            entry.setdefault("value", float(vehicle.priors[name].value))

@@ -19,7 +19,7 @@ HYDRO_INDEX = {"K_D0": K.KD0, "K_D": K.KD, "K_beta": K.KBETA, "K_L0": K.KL0, "K_
 TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
             "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "rudder",
             "antenna_position_m", "seabed_contact", "surface", "actuators", "effects", "sensors", "priors",
-            "logging"}
+            "logging", "deployment"}   # deployment: the trim and calibration `glider-sim gap` wrote
 LOGGED_COLUMNS = ("depth_m", "pitch_deg", "roll_deg", "heading_deg", "pump_cc", "battery_mm", "wingtip_deg",
                   "roll_mass_mm", "rudder_deg", "altitude_m")   # columns a `logging:` entry may map
 
@@ -202,6 +202,7 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
     vehicle.actuators = parse_actuators(Section(data.get("actuators"), source, "actuators"))
     vehicle.effects = parse_effects(Section(data.get("effects"), source, "effects"))
     vehicle.priors = parse_priors(root.section("priors", required=False), vehicle)
+    root.section("deployment", required=False)               # a mapping, kept in raw, not used by the model
     vehicle.logging = _logging(root.section("logging", required=False))
     return vehicle
 

@@ -108,11 +108,15 @@ actuators:
 effects:
   hull_compressibility: {epsilon_per_pa: 5.0e-10}   # [gf] [peer] (5e-10 /Pa; Vg is defined with it). NB glider-sim steady
                                                      # and the gap workflow's baseline evaluate the vehicle with effects off
-priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this file's), 1-sigma sd, dist; derivation.md §6
-  K_D0: {sd: 0.20, dist: lognormal, source: "peer Cd0 0.1699 (trim_results.txt, July dives); 20 %: steady-model fits on the
-         August files give Cd0 0.189-0.201 (+11 to +18 %, docs/slocum_g2/results/trim.md), fouling over 2-4 weeks"}
-  neutral_volume_m3: {sd: 1.0e-4, source: "peer Vg; 100 cc (0.14 %) for re-ballasting between deployments (glidertrim
-                      advises a 45 g weight change); the August files give 0.071544-0.071577 (results/trim.md)"}
+priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this file's), 1-sigma sd, dist; derivation.md §6.
+           # They describe the G2 shallow class, not one deployment: the trim (neutral volume, battery neutral
+           # position, cg_y_mm) is set anew for each deployment's water (docs/deployment_calibration.md)
+  K_D0: {sd: 0.25, dist: lognormal, source: "class prior: peer Cd0 0.1699 (trim_results.txt, July dives); 25 %: Slocum fits
+         span Cd0 0.15-0.25 (Merckelbach et al. 2019), the August files give 0.189-0.201 (+11 to +18 %,
+         docs/slocum_g2/results/trim.md): fouling and payload"}
+  neutral_volume_m3: {sd: 7.2e-4, source: "class prior (trim, set per deployment): a G2 is ballasted for its water, V0 =
+                      m/rho; Baltic to open ocean (1004-1028 kg/m^3) is -0.4 to +2.0 % of comet's Vg, and glidertrim's
+                      ballast changes of ~50 g add 0.07 %; 1 % (720 cc) about the peer's Vg"}
   K_L: {sd: 0.15, dist: lognormal, source: "gliderflight a_w(AR 7, sweep 43 deg) + a_h 3.8 /rad (Merckelbach et al. 2019
         hold these fixed); 15 % for the lifting-line formula and the hull term"}
   K_D: {sd: 0.30, dist: lognormal, source: "gliderflight Cd1 = a_w^2/(pi e AR) + 9.7; the hull's empirical 9.7 /rad^2
@@ -121,8 +125,11 @@ priors:    # MAP calibration (glider-sim gap --calibrate): value (default: this 
         pump arm moves it by ~25 kg/rad; the pump arm and K_M are one identifiable combination"}
   K_M0: {sd: 1.0, source: "symmetric hull; 1 kg = ~1.9 deg of pitch at 0.33 m/s; the comet dive/climb pitch offsets from the
          peer relation imply |K_M0| < ~0.3"}
-  battery_neutral_position_m: {sd: 0.001016, source: "T3/|T2| of the peer's relation = m_battpos 0.4073 in at neutral;
-                               0.04 in (1.0 mm) sd: our T3 on the August files gives 0.399-0.431 in (results/trim.md)"}
+  battery_neutral_position_m: {sd: 0.0127, source: "class prior (trim, the pitch offset T3/|T2|, set per deployment):
+                               centred on comet's T3/|T2| (m_battpos 0.4073 in); 0.5 in (12.7 mm) sd: the level-flight
+                               battery position moves with the payload and ballast between deployments (comet's
+                               August files alone give 0.399-0.431 in, results/trim.md; sebastian 2014 needs ~1 in
+                               more, docs/deployment_calibration.md)"}
   cg_y_mm: {sd: 2.0, source: "nominally symmetric; comet flies at -10.3 deg roll, which the 6-DOF gives at -1.0 mm
             (derivation.md §4): 2 mm covers +-20 deg of roll"}
   cg_z_mm: {sd: 1.6, source: "BG 5.24 mm from the peer's T2 and a 9.4 kg battery, 30 % (the battery never moves in flight

@@ -11,10 +11,18 @@ prior's, given the others fitted: from the data Jacobian at the start, (JᵀJ + 
 parameter with the largest posterior variance is held at its prior while that is ≥ HOLD_SD_RATIO², and the
 check repeats on the rest. Strongly correlated pairs (|ρ| > CORRELATED in the posterior) are reported.
 Nothing ends silently at a bound: a fitted value within 1e-6 of a bound is listed in `at_bound`.
+
+Priors describe the vehicle class; the deployment's trim (TRIM: ballast as the neutral volume at its water,
+the battery's neutral position, i.e. the pitch offset T3/|T2| of glidertrim's tan θ = T1·ΔV + T2·x_b + T3,
+and the roll trim) is where the fit starts (`trim`). Each prior is tested against the data's own estimate
+(data_estimate, a fit of it alone with its prior widened); a prior the data reject is widened, the MAP fit
+repeated, and that parameter fitted whatever the identifiability rule says: a parameter is held at its
+prior only where the data are silent, never where they disagree.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -29,6 +37,11 @@ Z_LIMIT = 8.0             # no fit beyond 8 prior standard deviations
 FD_STEP_Z = 0.05          # finite-difference step of the data Jacobian, in prior sd
 IRLS_PASSES = 2
 EXCLUDED_CHANNELS = ("position",)   # the current is not calibrated: the search names it
+CONFLICT_Z = 3.0          # the data reject a prior when their estimate lies beyond 3 combined sd of it
+WIDE_FACTOR = 10.0        # the data's estimate of a parameter: fitted under its prior made this much wider
+DATA_NFEV = 12            # ... with at most this many evaluations (one parameter)
+WIDEN_MAX = 100.0         # a rejected prior is widened at most this much
+TRIM = ("neutral_volume_m3", "battery_neutral_position_m", "cg_y_mm")   # set per deployment, not per class
 
 
 def parse_calibrate(text: str | None) -> tuple:
@@ -80,14 +93,15 @@ def posterior_z(J: np.ndarray) -> np.ndarray:
     return np.linalg.inv(J.T @ J + np.eye(J.shape[1]))
 
 
-def select_identifiable(J: np.ndarray, names: list) -> tuple[list, dict]:
+def select_identifiable(J: np.ndarray, names: list, always: set = frozenset()) -> tuple[list, dict]:
     """Hold at the prior, one at a time, the parameter the data constrain least, while its posterior sd is
-    at least HOLD_SD_RATIO of the prior's; returns (fitted names, {held name: reason})."""
+    at least HOLD_SD_RATIO of the prior's; `always`: names never held (their prior is rejected by the data);
+    returns (fitted names, {held name: reason})."""
     keep = list(range(len(names)))
     held = {}
     while keep:
         cov = posterior_z(J[:, keep])
-        var = np.diag(cov)
+        var = np.where([names[i] in always for i in keep], -1.0, np.diag(cov))
         worst = int(np.argmax(var))
         if var[worst] < HOLD_SD_RATIO ** 2:
             break
@@ -100,9 +114,9 @@ def select_identifiable(J: np.ndarray, names: list) -> tuple[list, dict]:
 class MapFit:
     """The MAP objective in z for a set of parameter names (the others at their values in `base`)."""
 
-    def __init__(self, ev: Evaluator, search: Search, names: list, base: dict):
+    def __init__(self, ev: Evaluator, search: Search, names: list, base: dict, priors: dict | None = None):
         self.ev, self.search, self.names, self.base = ev, search, names, dict(base)
-        self.priors = {n: ev.ctx.vehicle.priors[n] for n in names}
+        self.priors = {n: (priors or ev.ctx.vehicle.priors)[n] for n in names}
         self.channels = [c for c in search.channels if c not in EXCLUDED_CHANNELS]
 
     def values(self, z) -> dict:
@@ -129,39 +143,76 @@ class MapFit:
         return J
 
 
-def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False) -> dict:
-    """MAP calibration of `names` (see the module docstring); sets ev.calibration to the result and returns
-    {values, prior, posterior_sd, fitted, held, correlations, at_bound, start}."""
-    if not names:
-        return {}
-    ctx = ev.ctx
-    vehicle = ctx.vehicle
-    todo, held = candidates(vehicle, ctx.m, names)
-    priors = vehicle.priors
-    values = {n: priors[n].value for n in todo + list(held)}
-    z0 = np.zeros(len(todo))
-    rho = ctx.m.col("density_kgm3")
-    start = {}
-    if "neutral_volume_m3" in todo and np.any(np.isfinite(rho)):
-        # start from the vehicle re-ballasted for the measured water, V0 = m / median(ρ), when the prior
-        # allows it within Z_LIMIT (the prior still pulls toward the file's value)
-        p = priors["neutral_volume_m3"]
-        z = p.z(vehicle.total_mass / float(np.nanmedian(rho)))
-        z0[todo.index("neutral_volume_m3")] = float(np.clip(z, -0.95 * Z_LIMIT, 0.95 * Z_LIMIT))
-        start["neutral_volume_m3"] = p.theta(z0[todo.index("neutral_volume_m3")])
-    search = Search(ev, floors)
-    fit = MapFit(ev, search, todo, {})
+def data_estimate(ev: Evaluator, search: Search, name: str, values: dict, prior) -> dict:
+    """The data's own estimate of one parameter given the others at `values`: a least-squares fit of it
+    alone under its prior made WIDE_FACTOR times wider (the data dominate), from its value in `values`.
+    Returns {z_data, sd_data, distance, value}, z and sd in units of `prior` (the data-only sd from the
+    Jacobian at the estimate), and the distance of the estimate from the prior in their combined sd,
+    d = |z| / √(1 + s²) (a prior-predictive conflict check, Evans & Moshonov 2006, Bayesian Analysis 1(4),
+    §3). A parameter the data are silent about has s ≫ 1, so no conflict wherever it lands."""
+    wide = replace(prior, sd=prior.sd * WIDE_FACTOR)
+    fit = MapFit(ev, search, [name], {k: v for k, v in values.items() if k != name}, {name: wide})
+    lo, hi = _z_bounds([name], {name: wide})
+    z = np.clip([wide.z(values[name])], lo + 1e-9, hi - 1e-9)
+    w = fit.weights(z)
+    sol = least_squares(lambda zz: np.concatenate([fit.data(zz, w), zz]), z, bounds=(lo, hi),
+                        diff_step=FD_STEP_Z, x_scale=1.0, max_nfev=DATA_NFEV, xtol=1e-3, ftol=1e-4)
+    z = sol.x
+    w = fit.weights(z)
+    f = fit.data(z, w)
+    J = fit.jacobian(z, w, f)[:, 0]
+    h = float(J @ J)
+    theta = wide.theta(float(z[0]))
+    zc = prior.z(theta)
+    sd = WIDE_FACTOR / math.sqrt(h) if h > 0 else math.inf
+    return {"z_data": zc, "sd_data": sd, "distance": abs(zc) / math.sqrt(1.0 + sd * sd) if h > 0 else 0.0,
+            "value": theta}
+
+
+def widened_sd(conflict: dict) -> float:
+    """The factor on a rejected prior's sd: the evidence-maximising prior sd for one Gaussian estimate z
+    with sd s, √(z² − s²) (type-II maximum likelihood, e.g. Gelman et al. 2013, BDA3 §5.4), at least 1,
+    at most WIDEN_MAX."""
+    c = conflict
+    return float(np.clip(math.sqrt(max(c["z_data"] ** 2 - c["sd_data"] ** 2, 1.0)), 1.0, WIDEN_MAX))
+
+
+def start_point(vehicle, m, todo: list, priors: dict, trim: dict | None) -> dict:
+    """Where the fit starts, {name: value}: the deployment's trim where given (engineer-supplied or a trim
+    estimate's values, by parameter name), else for the neutral volume the vehicle re-ballasted for the
+    measured water, V0 = m / median(ρ) (neutral buoyancy, Archimedes)."""
+    start = {n: float(v) for n, v in (trim or {}).items() if n in todo}
+    unknown = [n for n in (trim or {}) if n not in CALIBRATABLE]
+    if unknown:
+        raise ConfigError("trim", unknown[0],
+                          f"not a calibratable parameter (known: {', '.join(CALIBRATABLE)})")
+    rho = m.col("density_kgm3")
+    if "neutral_volume_m3" in todo and "neutral_volume_m3" not in start and np.any(np.isfinite(rho)):
+        start["neutral_volume_m3"] = vehicle.total_mass / float(np.nanmedian(rho))
+    return start
+
+
+def _z_start(names: list, priors: dict, start: dict) -> np.ndarray:
+    """Start values in prior units, within 0.95 Z_LIMIT (a start beyond is a conflict the check finds)."""
+    return np.array([float(np.clip(priors[n].z(start[n]), -0.95 * Z_LIMIT, 0.95 * Z_LIMIT)) if n in start
+                     else 0.0 for n in names])
+
+
+def _map_fit(ev: Evaluator, search: Search, todo: list, priors: dict, start: dict, hold_at: dict,
+             always: set, show_progress: bool) -> dict:
+    """One MAP fit of `todo` under `priors` from `start`: identifiability, then IRLS passes of
+    least_squares; returns the fit, its z, bounds, posterior covariance in z and the held parameters."""
+    z0 = _z_start(todo, priors, start)
+    fit = MapFit(ev, search, todo, {}, priors)
     w = fit.weights(z0)
     f0 = fit.data(z0, w)
     J0 = fit.jacobian(z0, w, f0) if todo else np.zeros((len(f0), 0))
-    fitted, not_identified = select_identifiable(J0, todo)
-    held.update(not_identified)
+    fitted, held = select_identifiable(J0, todo, always)
+    held_at = {n: hold_at.get(n, priors[n].value) for n in todo if n not in fitted}
+    fit = MapFit(ev, search, fitted, held_at, priors)
     cols = [todo.index(n) for n in fitted]
-    held_at = {n: priors[n].value for n in todo if n not in fitted}          # held parameters: at the prior
-    fit = MapFit(ev, search, fitted, held_at)
-    z = z0[cols]
     lo, hi = _z_bounds(fitted, priors)
-    z = np.clip(z, lo + 1e-9, hi - 1e-9)
+    z = np.clip(z0[cols], lo + 1e-9, hi - 1e-9)
     if fitted:
         for _ in progress(range(IRLS_PASSES), "calibrate", enabled=show_progress):
             sol = least_squares(lambda zz: np.concatenate([fit.data(zz, w), zz]), z, bounds=(lo, hi),
@@ -175,21 +226,83 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     f = fit.data(z, w)
     J = fit.jacobian(z, w, f) if fitted else np.zeros((len(f), 0))
     cov = posterior_z(J) if fitted else np.zeros((0, 0))
-    sd_z = np.sqrt(np.diag(cov)) if fitted else np.zeros(0)
+    return {"fitted": fitted, "held": held, "held_at": held_at, "z": z, "lo": lo, "hi": hi, "fit": fit,
+            "cov": cov, "sd_z": np.sqrt(np.diag(cov)) if fitted else np.zeros(0)}
+
+
+def _reject(conflicts: dict, priors: dict, rejected: dict) -> list:
+    """Widen (widened_sd) the priors whose data estimate lies beyond CONFLICT_Z; record each in `rejected`
+    (against its class prior, the first time); returns the names widened now."""
+    now = []
+    for n, c in conflicts.items():
+        if c["distance"] > CONFLICT_Z:
+            p = priors[n]
+            priors[n] = replace(p, sd=p.sd * widened_sd(c))
+            entry = rejected.setdefault(n, {"prior": p.value, "prior_sd": p.sd, "dist": p.dist})
+            entry.update({"data": c["value"], "data_sd": p.theta_sd(c["z_data"], c["sd_data"]),
+                          "distance": c["distance"], "widened_sd": priors[n].sd})
+            now.append(n)
+    return now
+
+
+def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False,
+              trim: dict | None = None) -> dict:
+    """MAP calibration of `names` (see the module docstring) from the deployment's `trim` ({parameter:
+    value}, the start point; see start_point), with prior–data conflict checks (data_estimate; a prior the
+    data reject, distance > CONFLICT_Z, is widened by widened_sd and its parameter always fitted):
+    1. the TRIM parameters, each given the others at the start (the trim is what a new deployment changes,
+       and a tight trim prior would otherwise make the other parameters absorb its error);
+    2. the MAP fit;
+    3. every parameter given the others at the MAP; if any is rejected, the MAP fit again from there.
+    Sets ev.calibration to the result and returns {values, prior (the class priors, unchanged),
+    posterior_sd, fitted, held, correlations, at_bound, start, trim (the deployment's trim parameters after
+    the fit), conflict (each parameter's distance at the MAP), rejected}."""
+    if not names:
+        return {}
+    ctx = ev.ctx
+    vehicle = ctx.vehicle
+    todo, held_unmeasured = candidates(vehicle, ctx.m, names)
+    class_priors = {n: vehicle.priors[n] for n in todo + list(held_unmeasured)}
+    start = start_point(vehicle, ctx.m, todo, class_priors, trim)
+    hold_at = {n: v for n, v in (trim or {}).items() if n in todo}
+    search = Search(ev, floors)
+    priors, rejected = dict(class_priors), {}
+    at_start = {**{n: class_priors[n].value for n in todo}, **start}
+    first = {n: data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
+    start = {**start, **{n: first[n]["value"] for n in _reject(first, priors, rejected)}}
+    r = _map_fit(ev, search, todo, priors, start, hold_at, set(rejected), show_progress)
+    at_map = {**{n: priors[n].value for n in todo}, **r["held_at"], **r["fit"].values(r["z"])}
+    conflicts = {n: data_estimate(ev, search, n, at_map, priors[n])
+                 for n in progress(todo, "prior-data conflict", enabled=show_progress)}
+    again = _reject(conflicts, priors, rejected)
+    if again:                # the MAP fit again, from there and the data's estimates of the rejected ones
+        start_r = {**start, **at_map, **{n: conflicts[n]["value"] for n in again}}
+        r = _map_fit(ev, search, todo, priors, start_r, hold_at, set(rejected), show_progress)
+    fitted, z, fit = r["fitted"], r["z"], r["fit"]
+    cov, sd_z = r["cov"], r["sd_z"]
+    values = {n: priors[n].value for n in todo + list(held_unmeasured)}
     values.update(fit.values(z))
     ev.calibration = dict(values)
     ev.reference(())
+    held = {**held_unmeasured, **r["held"]}
+    for n in r["held"]:
+        if n in hold_at:
+            held[n] += " (held at the deployment's trim)"
+    for n, e in rejected.items():
+        e["value"] = float(values[n])
     posterior_sd = {n: priors[n].theta_sd(float(z[i]), float(sd_z[i])) for i, n in enumerate(fitted)}
     corr = []
     for i in range(len(fitted)):
         for j in range(i + 1, len(fitted)):
-            r = cov[i, j] / math.sqrt(cov[i, i] * cov[j, j])
-            if abs(r) > CORRELATED:
-                corr.append({"a": fitted[i], "b": fitted[j], "rho": float(r)})
-    at_bound = [n for i, n in enumerate(fitted) if min(z[i] - lo[i], hi[i] - z[i]) < 1e-6]
+            rho = cov[i, j] / math.sqrt(cov[i, i] * cov[j, j])
+            if abs(rho) > CORRELATED:
+                corr.append({"a": fitted[i], "b": fitted[j], "rho": float(rho)})
+    at_bound = [n for i, n in enumerate(fitted) if min(z[i] - r["lo"][i], r["hi"][i] - z[i]) < 1e-6]
     return {"values": {n: float(v) for n, v in values.items()},
-            "prior": {n: {"value": priors[n].value, "sd": priors[n].sd, "dist": priors[n].dist}
-                      for n in values},
+            "prior": {n: {"value": p.value, "sd": p.sd, "dist": p.dist}
+                      for n, p in ((n, class_priors[n]) for n in values)},
             "posterior_sd": posterior_sd, "fitted": fitted, "held": held, "correlations": corr,
             "at_bound": at_bound, "start": start,
+            "trim": {n: float(values[n]) for n in TRIM if n in values},
+            "conflict": {n: c["distance"] for n, c in conflicts.items()}, "rejected": rejected,
             "z": {n: float(z[i]) for i, n in enumerate(fitted)}}

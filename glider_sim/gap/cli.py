@@ -13,6 +13,11 @@ CALIBRATE_HELP = ("vehicle parameters fitted (MAP, with the priors of the vehicl
                   "list "
                   "(see glider_sim.priors.CALIBRATABLE: K_D0, K_L, neutral_volume_m3, "
                   "battery_neutral_position_m, cg_y_mm, ...)")
+EXIT_DOES_NOT_FLY = 3    # `gap`: the (calibrated) model does not reproduce the flight; no effect was named
+GAP_EPILOG = ("exit status: 0 the workflow ran and the model flies (verdict printed); 1 a run-time error; "
+              "2 bad input (the file and field are named); 3 the calibrated model does not reproduce the "
+              "measured depth rate or pitch within the data's noise (check trim, density and priors): no "
+              "effect is named, --json gives \"flies\": false and the figures under \"flight\"")
 CACHE_HELP = ("folder of the Slocum sensor-list cache (.cac) files; default: the first of cac/ beside the "
               "files, their own folder, ../cac and dbdreader's default folder that holds them all")
 
@@ -44,7 +49,7 @@ def _gap(args) -> int:
         print(f"gap shrink {100 * result['gap_shrink']:.0f}%; "
               f"{result['model_evaluations']} model evaluations "
               f"in {result['seconds']:.1f} s; report {out['report']}, vehicle {out['updated_vehicle']}")
-    return 0
+    return 0 if result["flies"] else EXIT_DOES_NOT_FLY
 
 
 def _hindcast(args) -> int:
@@ -82,7 +87,8 @@ def _hindcast(args) -> int:
 
 def add_subcommands(sub) -> None:
     """Register `gap` and `hindcast` on an argparse subparsers object."""
-    p = sub.add_parser("gap", help="find and name the effect the model is missing, from measured data")
+    p = sub.add_parser("gap", help="find and name the effect the model is missing, from measured data",
+                       epilog=GAP_EPILOG)
     p.add_argument("--measured", required=True,
                    help="bag dir / .mcap, measured-data CSV, or Slocum .dbd/.ebd")
     p.add_argument("--vehicle", required=True)

@@ -13,7 +13,7 @@ from . import hindcast as hc
 PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before",
                "gap_after", "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before",
                "diverged_fraction_after", "noise_floor", "input_history_spread", "gap_floor", "units",
-               "calibration", "updated_vehicle", "verdict",
+               "calibration", "updated_vehicle", "verdict", "flies", "flight",
                "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable",
                "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds",
                "locate_before", "locate_after")
@@ -68,6 +68,7 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     m = ctx.m
     U = r["units"]
     L = [f"# {title}", "", f"**Verdict:** {r['verdict']}", ""]
+    L += flight_lines(r.get("flight"))
     L += ["## Data", "",
           f"- source: `{m.source}` ({m.meta.get('source', '')})",
           f"- {len(m.t)} rows at {m.dt:.3g} s, {(m.t[-1] - m.t[0]) / 3600:.2f} h; GPS fixes: {len(m.fix_t)}",
@@ -156,9 +157,44 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     return "\n".join(L)
 
 
-def calibration_lines(cal: dict) -> list[str]:
-    """One line per calibrated parameter: prior -> posterior ± sd, or why it is held at its prior."""
+def flight_lines(f: dict | None) -> list[str]:
+    """The flight check (glider_sim.gap.flight_check) as a short section."""
+    if not f:
+        return []
+    means = (("dives", "w_water_mean_dive_mps"), ("climbs", "w_water_mean_climb_mps"))
+    w = [f"{k} {_fmt(f[key], 'm/s')}" for k, key in means if f[key] is not None]
+    return ["## Does the model fly?", "",
+            f"- {'yes' if f['flies'] else '**no**'}: depth-rate RMSE {_fmt(f['depth_rate_rmse_mps'], 'm/s')} "
+            f"(allowed {_fmt(f['depth_rate_allowed_mps'], 'm/s')}; measured depth rate "
+            f"{_fmt(f['measured_depth_rate_rms_mps'], 'm/s')} RMS), "
+            f"pitch RMSE {_fmt(f['pitch_rmse_deg'], '°')} "
+            f"(allowed {_fmt(f['pitch_allowed_deg'], '°')}), over {f['rows']} steady rows of the calibrated "
+            "6-DOF hindcast",
+            f"- modelled speed through water {_fmt(f['speed_model_mps'], 'm/s')} (mean)"
+            + (f", measured {_fmt(f['speed_measured_mps'], 'm/s')}" if f["speed_measured_mps"] is not None
+               else ""),
+            "- mean vertical water velocity (measured − modelled depth rate, + up): " + ", ".join(w), ""]
+
+
+def rejected_lines(cal: dict) -> list[str]:
+    """One line per prior the data rejected: 'trim: data reject the prior, neutral volume 0.0716 → 0.0728'."""
     out = []
+    for name, e in cal.get("rejected", {}).items():
+        kind = "trim" if name in cal.get("trim", {}) else "calibration"
+        spread = f"{100 * e['prior_sd']:.0f} %" if e["dist"] == "lognormal" else _fmt(e["prior_sd"])
+        wide = f"{100 * e['widened_sd']:.0f} %" if e["dist"] == "lognormal" else _fmt(e["widened_sd"])
+        out.append(f"{kind}: data reject the prior, {name} {_fmt(e['prior'])} → {_fmt(e['value'])} "
+                   f"(prior ± {spread}, the data's own estimate {_fmt(e['data'])} ± {_fmt(e['data_sd'])}, "
+                   f"{e['distance']:.1f} combined sd away; prior widened to ± {wide})")
+    return out
+
+
+def calibration_lines(cal: dict) -> list[str]:
+    """One line per calibrated parameter: prior -> posterior ± sd, or why it is held at its prior; first
+    the priors the data rejected and the deployment's trim."""
+    out = rejected_lines(cal)
+    if cal.get("trim"):
+        out.append("trim of this deployment: " + ", ".join(f"{n} {_fmt(v)}" for n, v in cal["trim"].items()))
     for name in cal["values"]:
         p = cal["prior"][name]
         spread = f"{100 * p['sd']:.0f} %" if p["dist"] == "lognormal" else _fmt(p["sd"])
@@ -174,8 +210,13 @@ def calibration_lines(cal: dict) -> list[str]:
 
 
 def calibration_table(cal: dict, vehicle) -> list[str]:
-    L = ["## Calibration (`--calibrate`, MAP with the vehicle's priors)", "",
-         "| parameter | prior (± 1σ) | posterior (± 1σ) | note |", "|---|---|---|---|"]
+    L = ["## Calibration (`--calibrate`, MAP with the vehicle's priors)", ""]
+    rej = rejected_lines(cal)
+    L += ([f"- {line}" for line in rej] + [""]) if rej else ["The data reject none of the priors.", ""]
+    if cal.get("trim"):
+        L += ["Trim of this deployment (written under `deployment:` in vehicle_updated.yaml; the priors stay "
+              "the class's): " + ", ".join(f"{n} {_fmt(v)}" for n, v in cal["trim"].items()), ""]
+    L += ["| parameter | prior (± 1σ) | posterior (± 1σ) | note |", "|---|---|---|---|"]
     for name in cal["values"]:
         p = cal["prior"][name]
         spread = f"{100 * p['sd']:.0f} %" if p["dist"] == "lognormal" else _fmt(p["sd"])

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from ..actuators import ACTUATOR_COLUMNS
-from ..priors import CALIBRATABLE, write_calibration
+from ..priors import CALIBRATABLE, keep_class_priors, write_calibration
 from ..vehicle import Vehicle
+from . import flight_check
 from . import hindcast as hc
 from .calibrate import calibrate, parse_calibrate
 from .data import Measured, load_measured
@@ -56,8 +57,10 @@ class Found:
 
 
 def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: str | tuple | None = None,
-            show_progress: bool = False, cache_dir: str | Path | None = None) -> dict:
-    """Run the steps except writing files; returns the result mapping (see `report.write`)."""
+            show_progress: bool = False, cache_dir: str | Path | None = None,
+            trim: dict | None = None) -> dict:
+    """Run the steps except writing files; returns the result mapping (see `report.write`). `trim`: the
+    deployment's trim values the calibration starts from (glider_sim.gap.calibrate.start_point)."""
     t_start = time.perf_counter()
     names = (parse_calibrate(calibrate_names) if isinstance(calibrate_names, (str, type(None)))
              else tuple(calibrate_names))
@@ -69,24 +72,31 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     res_input = ev.residuals({}, full=True)
     run_input = ev.last_full_run
     spread_before = input_history_spread(ev, {})
-    calibration = calibrate(ev, names, noise_floor(ctx), show_progress)              # 3. calibrate
+    calibration = calibrate(ev, names, noise_floor(ctx), show_progress, trim)        # 3. calibrate
     # the floor's high-frequency part comes from the baseline the search starts from
-    floors = noise_floor(ctx, ev.residuals({}, full=True) if names else res_input, ev.basis)
+    res_cal = ev.residuals({}, full=True) if names else res_input
+    run_cal = ev.last_full_run if names else run_input
+    floors = noise_floor(ctx, res_cal, ev.basis)
+    # a calibrated model that does not fly gets no effect named on top (flight_check); an uncalibrated one
+    # is searched (the library's trim effects are its calibration) and judged with what was named
+    flight = flight_check.check(ctx, run_cal, res_cal.rmse().get("pitch"), with_spread(floors, spread_before))
     search = Search(ev, floors, show_progress)
     obs = observable(ctx, ev)
     obs.update(covered(vehicle, calibration))
-    found = search_library(ev, search, obs, floors, show_progress)                   # 5. search
-    res_cal = ev.residuals({}, full=True) if names else res_input
+    searched = flight["flies"] or not names
+    found = search_library(ev, search, obs, floors, show_progress) if searched else Found()  # 5. search
     res_after = ev.residuals(found.effects, full=True)
     run_after = ev.last_full_run
     before, after = res_input.rmse(), res_after.rmse()
     # a gap is what lies above the floor and the spread of the model's replay over the input histories
     # the log admits (the search itself judges against the noise floor alone)
     spread_after = input_history_spread(ev, found.effects)
+    if found.effects:
+        flight = flight_check.check(ctx, run_after, after.get("pitch"), with_spread(floors, spread_after))
     floor_b, floor_a = with_spread(floors, spread_before), with_spread(floors, spread_after)
     gap_b, gap_a = gap_size(before, floor_b), gap_size(after, floor_a)
     remaining = search.gap_channels(res_after, floor_a)
-    named = named_effects(found.accepted)
+    named = named_effects(found.accepted) if flight["flies"] else []
     return {                                                                          # 4. locate, 6. report
         "named_effects": named, "rmse_before": before, "rmse_after": after,
         "rmse_after_calibration": res_cal.rmse() if names else None,
@@ -98,8 +108,11 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "noise_floor": floors, "input_history_spread": {"before": spread_before, "after": spread_after},
         "gap_floor": {"before": floor_b, "after": floor_a}, "units": dict(UNITS),
         "calibration": calibration,
-        "updated_vehicle": updated_vehicle_raw(vehicle, found.effects, calibration),
-        "verdict": verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous),
+        "updated_vehicle": updated_vehicle_raw(vehicle, found.effects, calibration, m.source,
+                                               flight["flies"]),
+        "verdict": (verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous)
+                    if flight["flies"] else flight_check.verdict(flight, bool(names))),
+        "flies": flight["flies"], "flight": flight,
         "unexplained_channels": remaining, "gap_channels_before": search.gap_channels(res_input, floor_b),
         "residual_shape": [residual_shape(ctx, res_after, c, run_after) for c in remaining
                            if c != "position"],
@@ -308,10 +321,22 @@ def verdict(named: list, remaining: list, gap_after_calibration: bool, ambiguous
     return text
 
 
-def updated_vehicle_raw(vehicle: Vehicle, effects: dict, calibration: dict) -> dict:
-    """The input vehicle YAML mapping with calibrated values written and the named effects enabled."""
+def updated_vehicle_raw(vehicle: Vehicle, effects: dict, calibration: dict, source: str = "",
+                        flies: bool = True) -> dict:
+    """The input vehicle YAML mapping with calibrated values written and the named effects enabled; its
+    priors unchanged (the class's, keep_class_priors) and the deployment's trim and calibration beside
+    them in a `deployment:` block."""
     raw = copy.deepcopy(vehicle.raw)
     write_calibration(raw, vehicle, calibration.get("values", {}))
+    keep_class_priors(raw, vehicle)
+    if calibration:
+        raw["deployment"] = {
+            "data": str(source), "flies": bool(flies), "trim": dict(calibration["trim"]),
+            "calibrated": {n: {"value": calibration["values"][n], "sd": calibration["posterior_sd"][n]}
+                           for n in calibration["fitted"]},
+            "held": sorted(calibration["held"]),
+            "priors_rejected": {n: {k: e[k] for k in ("prior", "prior_sd", "data", "data_sd", "widened_sd",
+                                                       "value")} for n, e in calibration["rejected"].items()}}
     eff = dict(raw.get("effects") or {})
     for name, params in effects.items():
         eff[name] = {k: float(v) for k, v in params.items()}
