@@ -61,10 +61,11 @@ G2 = ZHOU.with_name("slocum_g2_shallow.yaml")
 
 
 def test_another_g2_with_its_trim_prior_widened_calibrates_the_trim(tmp_path, capsys):
-    """The G2 file is comet's glider; sebastian (2014) is another G2 whose trim it does not tell. With the
-    file's 1 mm battery-neutral prior the search named a −20° pitch sensor bias; with `--prior
-    battery_neutral_position_m=0.0127` (0.5 in) the trim is calibrated, +25 mm (0.435 ± 0.0007 m
-    measured), pitch RMSE 27.8° -> 2.6°, heading 102° -> 6.5°, and no sensor bias is named."""
+    """The G2 file is comet's glider; sebastian (2014) is another G2 whose trim it does not tell. With a
+    1 mm battery-neutral prior the search named a −20° pitch sensor bias; with `--prior
+    battery_neutral_position_m=0.0127` (0.5 in, now also the file's class prior) the trim is calibrated,
+    +25 mm (0.435 ± 0.0007 m measured), pitch RMSE 27.8° -> 2.6°, heading 102° -> 6.5°, and no sensor
+    bias is named."""
     out = tmp_path / "sebastian"
     assert gap_main(["gap", "--measured", str(SEBASTIAN), "--vehicle", str(G2), "--out", str(out),
                      "--calibrate", "auto", "--prior", "battery_neutral_position_m=0.0127", "--json"]) == 0

@@ -40,7 +40,8 @@ def measured_depth_rate(t: np.ndarray, depth: np.ndarray, span_s: float = RATE_S
 
 def flight_rows(ctx: hc.Context, run: hc.Run) -> tuple[np.ndarray, np.ndarray]:
     """(data rows, run rows) of steady dive and climb flight below the surface zone, each data row once
-    (its last output in the chained run)."""
+    (its last output in the chained run). The phase is the measured one: a model resting on the seabed
+    where the glider flew counts, with its depth rate 0."""
     phase = np.concatenate([np.full(n, p) for p, n in zip(run.windows.phase, run.windows.lengths)])
     last = {}
     for r, i in enumerate(run.rows):
@@ -50,8 +51,7 @@ def flight_rows(ctx: hc.Context, run: hc.Run) -> tuple[np.ndarray, np.ndarray]:
     runs = np.array([last[i] for i in rows], int)
     if not len(rows):
         return rows, runs
-    flying = run.out[runs, hc.O_MODE] != hc.dyn.RESTING
-    keep = ctx.settled[rows] & (ctx.depth_ref[rows] > ctx.surf_zone) & flying
+    keep = ctx.settled[rows] & (ctx.depth_ref[rows] > ctx.surf_zone)
     return rows[keep], runs[keep]
 
 

@@ -183,8 +183,8 @@ def rejected_lines(cal: dict) -> list[str]:
         kind = "trim" if name in cal.get("trim", {}) else "calibration"
         spread = f"{100 * e['prior_sd']:.0f} %" if e["dist"] == "lognormal" else _fmt(e["prior_sd"])
         wide = f"{100 * e['widened_sd']:.0f} %" if e["dist"] == "lognormal" else _fmt(e["widened_sd"])
-        out.append(f"{kind}: data reject the prior, {name} {_fmt(e['prior'])} → {_fmt(e['value'])} "
-                   f"(prior ± {spread}, the data's own estimate {_fmt(e['data'])} ± {_fmt(e['data_sd'])}, "
+        out.append(f"{kind}: data reject the prior, {name} {e['prior']:.5g} → {e['value']:.5g} "
+                   f"(prior ± {spread}, the data's own estimate {e['data']:.5g} ± {_fmt(e['data_sd'])}, "
                    f"{e['distance']:.1f} combined sd away; prior widened to ± {wide})")
     return out
 

@@ -68,7 +68,8 @@ def run(case: str) -> dict:
             "flies": r["flies"], "flight": r["flight"], "verdict": r["verdict"],
             "named": [n["name"] for n in r["named_effects"]], "trim": cal.get("trim", {}),
             "rejected": cal.get("rejected", {}), "conflict": cal.get("conflict", {}),
-            "fitted": cal.get("fitted", []), "held": sorted(cal.get("held", {})),
+            "model_evaluations": r["model_evaluations"], "fitted": cal.get("fitted", []),
+            "held": sorted(cal.get("held", {})),
             "values": cal.get("values", {}), "rmse_before": r["rmse_before"],
             "rmse_after_calibration": r["rmse_after_calibration"], "noise_floor": r["noise_floor"]}
 
