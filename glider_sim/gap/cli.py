@@ -52,20 +52,28 @@ def _hindcast(args) -> int:
     from ..vehicle import load_vehicle
     from . import hindcast as hc
     from .data import load_measured
+    from .flight_model import hindcast_products
     from .segment import segment
     vehicle = load_vehicle(args.vehicle)
     m = load_measured(args.measured, vehicle, args.cache_dir)
     ctx = hc.make_context(m, vehicle, segment(m))
     spec = hc.model_spec(vehicle, vehicle.effects)
     run = hc.simulate(ctx, spec, ctx.windows)
-    rows = hc.hindcast_table(ctx, run, spec)
+    products, sources = hindcast_products(m, vehicle)
+    rows = hc.hindcast_table(ctx, run, spec, products)
+    flight = Path(args.out).with_suffix(".flight.json")
     write_table(args.out, rows, {"vehicle": vehicle.name, "source": "glider_sim hindcast",
                                  "measured": str(args.measured),
                                  "note": "windows re-initialised from the measured depth and heading; "
                                          "speed_mps is the modelled speed through water; "
                                          "vertical_water_velocity_mps = -(measured - modelled depth rate), "
-                                         "+ up"}, COLUMNS + hc.FLIGHT_COLUMNS)
-    print(f"wrote {len(rows)} hindcast rows to {args.out}")
+                                         "+ up",
+                                 "flight columns": "; ".join(f"{c}: {s}"
+                                                             for c, s in sources["columns"].items()),
+                                 "flight model": flight.name}, COLUMNS + hc.FLIGHT_COLUMNS)
+    flight.write_text(json.dumps(sources, indent=1))
+    print(f"wrote {len(rows)} hindcast rows to {args.out}; flight columns from "
+          f"{products.name if products else 'the 6-DOF run'} ({flight})")
     dives = hc.dive_currents(ctx, hc.position_basis(ctx, run), spec)
     if dives:
         path = Path(args.out).with_suffix(".dives.csv")

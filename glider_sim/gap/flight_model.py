@@ -58,7 +58,7 @@ MIN_DEPTH_M = 5.0          # rows shallower than this are left out (surface wave
 SURFACE_M = 0.5            # at or above this depth the glider is at the surface: the dynamic model is at rest
 MIN_PITCH_DEG = 11.0       # glidertrim's pitch-fit selection (|θ| > 11°)
 AOA_MAX_RAD = 0.35         # steady angle of attack searched in [0, 20°]
-BATTERY_MOVES_MM = 2.0     # the battery's sd over the steady rows below which T2 cannot be fitted
+T2_REL_SE = 0.1            # T2 is fitted where the data give it within 10 % (else the vehicle's static value)
 
 
 # ---- the data a pitch-driven model needs ---------------------------------------------------------
@@ -88,9 +88,10 @@ def flight_data(m: Measured, vehicle: Vehicle) -> FlightData:
     rho = _filled(m.col("density_kgm3"), vehicle.reference_density)
     seg = segment(m)
     dhdt = -np.gradient(depth, m.t) if len(m.t) > 1 else np.zeros(len(m.t))
+    pressure = float(np.mean(rho)) * G * np.maximum(depth, 0.0)     # hydrostatic: m_depth is a pressure
     return FlightData(m.t, depth, np.radians(_filled(m.col("pitch_deg"))), _filled(m.col("pump_cc")) * 1e-6,
-                      _filled(m.col("battery_mm")) * 1e-3, rho, float(np.mean(rho)) * G * np.maximum(depth, 0),
-                      dhdt, seg.phase == "dive", seg.phase == "climb", settled_rows(m))
+                      _filled(m.col("battery_mm")) * 1e-3, rho, pressure, dhdt, seg.phase == "dive",
+                      seg.phase == "climb", settled_rows(m))
 
 
 def in_flight(d: FlightData) -> np.ndarray:
@@ -141,18 +142,19 @@ def steady_glide(pitch: np.ndarray, buoyancy: np.ndarray, rho: np.ndarray,
     """Steady glide at the measured pitch (Merckelbach et al. 2019 §2a, gliderflight's
     SteadyStateGliderModel): the glide angle γ = θ + α_gf, tan|γ| = D/L gives |α| from
     |α| K_L tan(|θ| + |α|) = K_D0 + K_D α² (density cancels), and |B| sin|γ| = D gives U.
-    Returns (U m/s, α rad in the kernel's FRD sign: + diving); U = α = 0 where no glide exists (|θ| below
-    1° or the buoyancy pushing against the pitch), as gliderflight sets."""
+    Returns (U m/s, α rad in the kernel's FRD sign: + diving); U = α = 0 where no glide exists: the
+    buoyancy pushes against the pitch (gliderflight sets U = 0 there too) or no |α| ≤ 20° balances the
+    pitch (|θ| of a few degrees, where the quasi-steady coefficients do not hold)."""
     th = np.abs(pitch)
 
     def mismatch(a, th):
         return a * p.K_L * np.tan(th + a) - (p.K_D0 + p.K_D * a * a)
     hi = np.minimum(AOA_MAX_RAD, 0.5 * math.pi - th - 1e-6)
     root = find_root(mismatch, (np.zeros_like(th), hi), args=(th,))
-    a = np.where(root.success, root.x, hi)
+    a = np.where(root.success, root.x, 0.0)
     drag = (rho / p.rho_ref) * (p.K_D0 + p.K_D * a * a)
     U = np.sqrt(np.abs(buoyancy) * np.sin(th + a) / drag)
-    glide = (th > math.radians(1.0)) & (np.sign(buoyancy) == np.sign(pitch))
+    glide = root.success & (np.sign(buoyancy) == np.sign(pitch))
     return np.where(glide, U, 0.0), np.where(glide, -np.sign(pitch) * a, 0.0)
 
 
@@ -364,32 +366,30 @@ def estimate_trim(m: Measured, vehicle: Vehicle, fit_compressibility: bool = Fal
     if sel.sum() < 20 or not (sel & d.dive).any() or not (sel & d.climb).any():
         raise ConfigError(m.source, "pitch_deg", f"{int(sel.sum())} steady dive/climb rows: the trim needs "
                                                  "steady dives and climbs below 5 m")
-    # pitch fit, tan θ = T1 V_b + T2 b_p + T3 (glidertrim estimate_pitch_relation)
+    # pitch fit, tan θ = T1 V_b + T2 b_p + T3 (glidertrim estimate_pitch_relation); T2 held at the
+    # vehicle's static value where the battery moves too little in these rows to give it within T2_REL_SE
     y = np.tan(d.pitch[sel])
-    t2_fitted = bool(np.std(d.battery[sel]) * 1e3 > BATTERY_MOVES_MM)
     X = np.column_stack([d.pumped[sel], d.battery[sel], np.ones(int(sel.sum()))])
-    if t2_fitted:
-        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-        cols = [0, 1, 2]
-    else:
-        t2 = static_pitch_per_battery(vehicle)
-        sub, *_ = np.linalg.lstsq(X[:, [0, 2]], y - t2 * X[:, 1], rcond=None)
-        coef = np.array([sub[0], t2, sub[1]])
-        cols = [0, 2]
-    r = y - X @ coef
-    Xc = X[:, cols]
-    cov = np.linalg.inv(Xc.T @ Xc) * float(r @ r) / max(len(r) - len(cols), 1) * _n_eff_factor(r)
-    se = np.zeros(3)
-    se[cols] = np.sqrt(np.diag(cov))
+    coef, se, cov = _pitch_fit(X, y, [0, 1, 2])
+    t2_static = static_pitch_per_battery(vehicle)
+    t2_fitted = bool(se[1] < T2_REL_SE * abs(t2_static))
+    if not t2_fitted:
+        sub, sub_se, sub_cov = _pitch_fit(X[:, [0, 2]], y - t2_static * X[:, 1], [0, 1])
+        coef, se = np.array([sub[0], t2_static, sub[1]]), np.array([sub_se[0], 0.0, sub_se[1]])
+        cov = np.zeros((3, 3))
+        cov[np.ix_([0, 2], [0, 2])] = sub_cov
     T1, T2, T3 = (float(c) for c in coef)
     level = -T3 / T2                                    # b_p that levels the glider at V_b = 0
     # the level battery position in the body frame is the vehicle's; its reading is `level`
     battery_neutral = level_battery_x(vehicle) - level
     var_level = (se[2] / T2) ** 2 + (T3 * se[1] / T2 ** 2) ** 2
-    if t2_fitted:
-        var_level += 2 * (-1 / T2) * (T3 / T2 ** 2) * cov[1, 2]
+    var_level += 2 * (-1 / T2) * (T3 / T2 ** 2) * cov[1, 2]
     # vertical-velocity balance (glidertrim calibrate): V_g at the vehicle's mass, K_D0, optionally ε
     p0 = FlightParams.of(vehicle)
+    # from the glider neutral at the rows' median density and pressure: a start in other water (the last
+    # deployment's ballast) can leave every dive or climb without a glide, where the residual is flat
+    rho, pres = float(np.median(d.rho[sel])), float(np.median(d.pressure[sel]))
+    p0.volume = p0.mass / rho / (1.0 - p0.epsilon * pres)
     names = ("volume", "K_D0", "epsilon") if fit_compressibility else ("volume", "K_D0")
     p, psd, w_rms = calibrate(d, p0, sel, "steady", names)
     values = {"neutral_volume_m3": p.volume, "battery_neutral_position_m": battery_neutral, "K_D0": p.K_D0}
@@ -402,6 +402,14 @@ def estimate_trim(m: Measured, vehicle: Vehicle, fit_compressibility: bool = Fal
                 {"T1": float(se[0]), "T2": float(se[1]), "T3": float(se[2])}, t2_fitted, sel, sel,
                 p.mass, float(np.median(d.rho[sel])), w_rms,
                 float(np.degrees(np.sqrt(np.mean((np.arctan(X @ coef) - d.pitch[sel]) ** 2)))), p)
+
+
+def _pitch_fit(X: np.ndarray, y: np.ndarray, cols: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least squares y = X c: (c, standard errors, covariance), inflated for autocorrelated rows."""
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    r = y - X @ coef
+    cov = np.linalg.pinv(X.T @ X) * float(r @ r) / max(len(r) - len(cols), 1) * _n_eff_factor(r)
+    return coef, np.sqrt(np.maximum(np.diag(cov), 0.0)), cov
 
 
 # ---- flight products -----------------------------------------------------------------------------
@@ -427,7 +435,8 @@ class Products:
         out = {}
         for key, sel in (("all", base), ("dive", base & d.dive), ("climb", base & d.climb)):
             w = self.vertical_water_velocity_mps[sel]
-            out[key] = {"rows": int(sel.sum()), "rms_mps": float(np.sqrt(np.mean(w ** 2))) if len(w) else None,
+            out[key] = {"rows": int(sel.sum()),
+                        "rms_mps": float(np.sqrt(np.mean(w ** 2))) if len(w) else None,
                         "mean_mps": float(np.mean(w)) if len(w) else None}
         return out
 
@@ -435,8 +444,9 @@ class Products:
         """Model name, its calibrated parameters and the w_water figures, for reports and sidecars."""
         p = self.params
         return {"model": self.model, "name": self.name,
-                "parameters": {"neutral_volume_m3": p.volume, "K_D0": p.K_D0, "compressibility_per_pa": p.epsilon,
-                               "mass_kg": p.mass, "K_D": p.K_D, "K_L": p.K_L},
+                "parameters": {"neutral_volume_m3": p.volume, "K_D0": p.K_D0,
+                               "compressibility_per_pa": p.epsilon, "mass_kg": p.mass, "K_D": p.K_D,
+                               "K_L": p.K_L},
                 "stderr": self.stderr, "calibration_rows": int(self.calibrate_rows.sum()),
                 "w_water": self.stats()}
 
@@ -453,8 +463,26 @@ def flight_products(m: Measured, vehicle: Vehicle, model: str = "dynamic",
     stderr: dict = {}
     if params is None:
         trim = estimate_trim(m, vehicle, rows=calibrate_rows)
-        params, stderr = trim.params, {"volume": trim.stderr["neutral_volume_m3"], "K_D0": trim.stderr["K_D0"]}
+        params = trim.params
+        stderr = {"volume": trim.stderr["neutral_volume_m3"], "K_D0": trim.stderr["K_D0"]}
         if model == "dynamic":
             params, stderr, _ = calibrate(d, params, cal, "dynamic")
     U, alpha, w = MODELS[model](d, params)
     return Products(model, MODEL_NAMES[model], U, np.degrees(alpha), d.dhdt - w, params, stderr, cal, d)
+
+
+SIX_DOF = "6-DOF hindcast (glider_sim.gap.hindcast: windows driven by the measured actuators)"
+
+
+def hindcast_products(m: Measured, vehicle: Vehicle, model: str = "dynamic") -> tuple[Products | None, dict]:
+    """What `glider-sim hindcast` writes as its flight columns: the calibrated pitch-driven `model` where the
+    data allow it, else the 6-DOF run's; returns (products or None, {"columns": column -> source,
+    "flight_model": Products.summary() or {"not_used": why}})."""
+    from .hindcast import FLIGHT_PRODUCTS
+    try:
+        products = flight_products(m, vehicle, model)
+    except (ConfigError, ValueError, ArithmeticError) as exc:
+        return None, {"columns": {c: SIX_DOF for c in FLIGHT_PRODUCTS},
+                      "flight_model": {"not_used": str(exc)}}
+    source = f"{products.name}, calibrated by the vertical-velocity balance (glider_sim.gap.flight_model)"
+    return products, {"columns": {c: source for c in FLIGHT_PRODUCTS}, "flight_model": products.summary()}

@@ -861,16 +861,18 @@ def dive_currents(ctx: Context, basis: PositionBasis, spec: ModelSpec) -> list[d
 
 
 FLIGHT_COLUMNS = ("angle_of_attack_deg", "vertical_water_velocity_mps")
+FLIGHT_PRODUCTS = ("speed_mps",) + FLIGHT_COLUMNS      # hindcast_table takes them from a flight model
 DIVE_COLUMNS = ("dive", "t_start_s", "t_end_s", "duration_s", "time_free_s", "through_water_m",
                 "current_east_mps", "current_north_mps", "sigma_east_mps", "sigma_north_mps",
                 "m_water_vx", "m_water_vy", "m_initial_water_vx", "m_initial_water_vy")
 
 
-def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
+def hindcast_table(ctx: Context, run: Run, spec: ModelSpec, products=None) -> list[dict]:
     """The full run as measured-data table rows (reading space), with the products of a flight model:
     speed_mps = modelled speed through water, the angle of attack, and the vertical water velocity
     w = −(measured − modelled depth rate), + up (Merckelbach et al. 2010, §2: w_water = w_measured −
-    w_glider)."""
+    w_glider). With `products` (glider_sim.gap.flight_model.Products) those three columns are the
+    pitch-driven model's, not the 6-DOF run's."""
     m = ctx.m
     last = {}
     for r, i in enumerate(run.rows):
@@ -889,5 +891,8 @@ def hindcast_table(ctx: Context, run: Run, spec: ModelSpec) -> list[dict]:
         for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "density_kgm3",
                   "temperature_c", "salinity_psu"):
             row[c] = m.col(c)[i]
+        if products is not None:
+            for c in FLIGHT_PRODUCTS:
+                row[c] = getattr(products, c)[i]
         rows.append(row)
     return rows

@@ -16,7 +16,7 @@ PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibra
                "calibration", "updated_vehicle", "verdict",
                "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable",
                "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds",
-               "locate_before", "locate_after")
+               "locate_before", "locate_after", "flight_model")
 
 
 def _clean(obj):
@@ -40,9 +40,25 @@ def summary(result: dict, out_dir: str | Path | None = None) -> dict:
     return _clean(out)
 
 
+def flight_model_summary(result: dict) -> dict:
+    """The flight products' model (the pitch-driven steady glide: fast, and independent of the 6-DOF)
+    with its vertical water velocity RMS and means, or why it could not be run."""
+    from .flight_model import hindcast_products
+    ctx: hc.Context = result["_ctx"]
+    products, sources = hindcast_products(ctx.m, ctx.vehicle, "steady")
+    if products is None:
+        return sources["flight_model"]
+    st = products.stats()
+    return {"model": products.name, "w_water_rms_mps": st["all"]["rms_mps"],
+            "w_water_mean_dive_mps": st["dive"]["mean_mps"],
+            "w_water_mean_climb_mps": st["climb"]["mean_mps"],
+            "neutral_volume_m3": products.params.volume, "K_D0": products.params.K_D0}
+
+
 def write(result: dict, out_dir: str | Path, title: str = "Model-gap report") -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    result.setdefault("flight_model", flight_model_summary(result))
     with open(out / "vehicle_updated.yaml", "w") as fh:
         fh.write(f"# written by glider-sim gap: {result['verdict']}\n")
         yaml.safe_dump(_clean(result["updated_vehicle"]), fh, sort_keys=False)
@@ -68,6 +84,15 @@ def _markdown(r: dict, plots: list, title: str) -> str:
     m = ctx.m
     U = r["units"]
     L = [f"# {title}", "", f"**Verdict:** {r['verdict']}", ""]
+    fmod = r.get("flight_model") or {}
+    if "model" in fmod:
+        L += [f"**Flight products** (speed through water, angle of attack, vertical water velocity): "
+              f"{fmod['model']}; w_water RMS {_fmt(fmod['w_water_rms_mps'], 'm/s')}, mean on dives "
+              f"{_fmt(fmod['w_water_mean_dive_mps'], 'm/s')}, on climbs "
+              f"{_fmt(fmod['w_water_mean_climb_mps'], 'm/s')}.",
+              ""]
+    elif fmod:
+        L += [f"**Flight products**: the pitch-driven model was not run ({fmod.get('not_used')}).", ""]
     L += ["## Data", "",
           f"- source: `{m.source}` ({m.meta.get('source', '')})",
           f"- {len(m.t)} rows at {m.dt:.3g} s, {(m.t[-1] - m.t[0]) / 3600:.2f} h; GPS fixes: {len(m.fix_t)}",
