@@ -83,6 +83,8 @@ def main() -> None:
     out.update(measure_startup())
     from forecast_bench import measure_forecast  # mission ensembles on Dask, ocean-field sampling cost
     out.update(measure_forecast())
+    from flight_model_bench import measure_flight_model  # pitch-driven flight products beside gliderflight's
+    out.update(measure_flight_model())
     print(json.dumps(out, indent=2))
 
 
