@@ -27,11 +27,12 @@ API (part B of issue 22 starts its calibration from estimate_trim):
         {T1, T2, T3} with Trim.pitch_stderr; Trim.pitch_rows / ballast_rows: the data rows used;
         Trim.apply(vehicle) -> a Vehicle with the trim written in.
 
-    flight_products(m, vehicle, model="dynamic", calibrate_rows=None) -> Products
+    flight_products(m, vehicle, model="dynamic", calibrate_rows=None, params=None) -> Products
         speed_mps, angle_of_attack_deg (the kernel's FRD sign: + diving), vertical_water_velocity_mps
         (+ up) per row of m, from the steady or dynamic model calibrated on `calibrate_rows` (default: every
-        dive and climb row below MIN_DEPTH_M); Products.stats(rows) gives the w_water RMS and its mean on
-        dives and on climbs.
+        dive and climb row below MIN_DEPTH_M), or run with `params` (FlightParams, e.g. another
+        deployment's Products.params) as given; Products.stats(rows) gives the w_water RMS and its mean
+        on dives and on climbs.
 
 Standard errors scale the least-squares covariance by n/n_eff, n_eff = n (1 − r₁)/(1 + r₁) with r₁ the
 residuals' lag-1 autocorrelation (an AR(1) residual; consecutive rows are not independent).
