@@ -212,3 +212,18 @@ def test_hindcast_writes_pitch_driven_columns(tmp_path, amadeus):
     assert np.nanmax(np.abs(w - expect)) < 1e-4
     assert side["flight_model"]["w_water"]["all"]["rms_mps"] == pytest.approx(
         products.stats()["all"]["rms_mps"], rel=1e-6)
+
+
+@needs_data
+def test_gap_report_summary_names_the_flight_model(amadeus):
+    """The gap report's summary carries the steady pitch-driven model's name and its w_water figures."""
+    from glider_sim.gap import hindcast as hc
+    from glider_sim.gap import report
+    from glider_sim.gap.segment import segment
+    ctx = hc.make_context(amadeus, G2, segment(amadeus))
+    s = report.flight_model_summary({"_ctx": ctx})
+    st = fm.flight_products(amadeus, G2, "steady").stats()
+    assert s["model"] == fm.MODEL_NAMES["steady"]
+    assert s["w_water_rms_mps"] == pytest.approx(st["all"]["rms_mps"])
+    assert s["w_water_mean_dive_mps"] == pytest.approx(st["dive"]["mean_mps"])
+    assert 0.005 < s["w_water_rms_mps"] < 0.05
