@@ -74,9 +74,15 @@ def kernel_inputs(pump_cc, battery_mm, battery_y_mm=0.0, roll_mass_mm=0.0, wingt
 N_SLICES = 8                  # hull slices for the free-surface buoyancy integral
 FREE, RESTING = 0, 1          # contact modes
 
-# info vector written by advance()
+# info vector written by advance(); INFO_STEPS counts its substeps, and a caller that sets INFO_STEP_LIMIT
+# (> 0) has advance() return as soon as the count passes it (a step budget)
 INFO_TOUCHDOWNS, INFO_TD_VZ, INFO_TD_SPEED, INFO_NORMAL_N, INFO_SUBMERGED = 0, 1, 2, 3, 4
-NINFO = 5
+INFO_STEPS, INFO_STEP_LIMIT = 5, 6
+NINFO = 7
+# beyond these the state is no glider's motion but an explicit step that diverged: advance() sets it to NaN
+# and returns (its step control, 2/λ with λ ∝ speed, would otherwise shrink the substep towards zero)
+BLOWN_UP_SPEED = 30.0         # m/s through the water
+BLOWN_UP_RATE = 30.0          # rad/s, |p| + |q| + |r|
 
 
 @njit(cache=True)
@@ -581,6 +587,9 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
     normal force is the net downward load, Coulomb friction holds or resists sliding, and the
     vehicle lifts off as soon as the net vertical load points up. Resting substeps cost one load
     evaluation and no integration.
+    A state that has left every glider's envelope (BLOWN_UP_SPEED, BLOWN_UP_RATE) is an explicit step
+    that diverged: x becomes NaN at once. info[INFO_STEPS] counts the substeps; with
+    info[INFO_STEP_LIMIT] > 0, advance() returns when the count passes it (the caller's step budget).
     Returns the new mode; x is updated in place.
     """
     nsub = max(1, int(math.ceil(dt / h_max - 1e-9)))
@@ -594,7 +603,14 @@ def advance(x, mode, t, dt, h_max, u_in, P, prof, dz, sb_n, sb_e, sb_d, info):
         if left - h < 1e-9 * dt:
             h = left                                # last substep closes the interval exactly
         tt = t + done
+        info[INFO_STEPS] += 1.0
+        if 0.0 < info[INFO_STEP_LIMIT] < info[INFO_STEPS]:
+            return mode                             # over the caller's step budget: x stays where it got
         if mode == FREE:
+            if not (x[6] * x[6] + x[7] * x[7] + x[8] * x[8] <= BLOWN_UP_SPEED * BLOWN_UP_SPEED
+                    and abs(x[9]) + abs(x[10]) + abs(x[11]) <= BLOWN_UP_RATE):
+                x[:] = np.nan                       # diverged (or already NaN): nothing left to integrate
+                return mode
             hs = _stable_substep(x, P, h, I6)
             if hs < h:
                 h = left / math.ceil(left / hs)     # equal stable substeps over what is left

@@ -27,6 +27,7 @@ Residual channels (model − measured, all in reading space):
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +41,7 @@ from ..effects import resolve_effects
 from ..frames import rotation, wrap_180, wrap_360
 from ..simulator import PROFILE_DZ_M
 from ..vehicle import Vehicle
+from .cost import STEP_BUDGET_PER_S, RunCost
 from .data import Measured
 from .segment import Segments
 
@@ -234,12 +236,23 @@ def _observe_turn_rate(x, measured_rate, washed, gain, washout):
     x[11] += d * math.cos(x[4]) * math.cos(x[3])
 
 
+@njit(cache=True)
+def _flyable(x):
+    """The kernel can go on from x: finite, not tumbling (|roll| <= 120°, |pitch| <= 86°, rates <= 2 rad/s),
+    no faster than 3 m/s, above 100 km."""
+    return (np.all(np.isfinite(x)) and abs(x[3]) <= 2.1 and abs(x[4]) <= 1.5
+            and x[6] * x[6] + x[7] * x[7] + x[8] * x[8] <= 9.0
+            and abs(x[9]) + abs(x[10]) + abs(x[11]) <= 2.0 and x[2] <= 1e5)
+
+
 @njit(cache=True, parallel=True)
 def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep, h_surf,
-                 surf_zone, turn_rate, yaw_gain, out):
+                 surf_zone, turn_rate, yaw_gain, budget_per_s, out, steps, stop_t):
     """Run each window from its initial state; out rows are window-major (row offset = cumsum of lengths).
     A chain (a window and the ones that continue it) runs in order; chains are independent, so they
-    run in parallel (numba prange): a fit run's windows are all unchained."""
+    run in parallel (numba prange): a fit run's windows are all unchained. steps[w] receives the kernel
+    substeps of window w; a chain that passes its step budget (budget_per_s × its simulated seconds)
+    stops there: stop_t[w] is the time it stopped at in that window (NaN elsewhere)."""
     nw = starts.shape[0]
     first = np.zeros(nw + 1, np.int64)          # row offset of each window
     first[1:] = np.cumsum(lengths)
@@ -253,23 +266,32 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
     ok = np.ones(n, np.bool_)
     for g in prange(n):
         ok[g] = _run_chain(heads[g], heads[g + 1], x_init, chain, starts, lengths, first, t, U, P, prof,
-                           dz, sb_n, sb_e, sb_d, h_deep, h_surf, surf_zone, turn_rate, yaw_gain, out)
+                           dz, sb_n, sb_e, sb_d, h_deep, h_surf, surf_zone, turn_rate, yaw_gain,
+                           budget_per_s, out, steps, stop_t)
     return ok.all()
 
 
 @njit(cache=True)
 def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep,
-               h_surf, surf_zone, turn_rate, yaw_gain, out):
-    """Windows w0..w1-1 in order, each continuing the previous one's state where chained."""
+               h_surf, surf_zone, turn_rate, yaw_gain, budget_per_s, out, steps, stop_t):
+    """Windows w0..w1-1 in order, each continuing the previous one's state where chained and that state
+    is flyable (_flyable), else from its initial state. A window whose initial state is not flyable (a
+    measured tumble) is not integrated. The chain's substeps are counted against its step budget; past it
+    the chain stops and its remaining rows are NaN, as after a divergence."""
     x = np.zeros(12)
     info = np.zeros(dyn.NINFO)
+    seconds = 0.0
+    for w in range(w0, w1):
+        seconds += t[starts[w] + lengths[w] - 1] - t[starts[w]]
+    info[dyn.INFO_STEP_LIMIT] = max(budget_per_s * seconds, 1.0) if budget_per_s > 0.0 else 0.0
     washed = np.zeros(1)          # the observer's low-passed turn-rate error
     mode = dyn.FREE
     ok = True
     for w in range(w0, w1):
         i0 = starts[w]
         r = first[w]
-        if chain[w] and np.all(np.isfinite(x)) and abs(x[3]) <= 2.1 and abs(x[4]) <= 1.5:
+        before = info[dyn.INFO_STEPS]
+        if chain[w] and _flyable(x):
             x[2] = x_init[w, 2]
             x[5] = x_init[w, 5]
         else:
@@ -283,6 +305,10 @@ def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz,
             r += 1
             if k == lengths[w] - 1:
                 break
+            if k == 0 and not _flyable(x):
+                out[r:first[w + 1], :] = np.nan
+                ok = False
+                break
             dt = t[i + 1] - t[i]
             slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation lightly damped
             h = h_surf if (x[2] < surf_zone or slow) else h_deep
@@ -293,19 +319,25 @@ def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz,
                 u = U[i] + ((j + 0.5) / nsub) * (U[i + 1] - U[i])
                 mode = dyn.advance(x, mode, t[i] + j * dt / nsub, dt / nsub, h, u, P, prof, dz,
                                    sb_n, sb_e, sb_d, info)
+                if 0.0 < info[dyn.INFO_STEP_LIMIT] < info[dyn.INFO_STEPS]:
+                    break
                 if mode != dyn.RESTING and yaw_gain[i] > 0.0:
                     # not below 0.35 m/s, where the flight's own yaw dynamics are weak
                     gain = 0.0 if slow else 1.0 - math.exp(-yaw_gain[i] * dt / nsub)
                     _observe_turn_rate(x, turn_rate[i], washed, gain,
                                        1.0 - math.exp(-dt / nsub / TURN_WASHOUT_S))
-            if (not np.all(np.isfinite(x)) or abs(x[3]) > 2.1 or abs(x[4]) > 1.5
-                    or x[6] * x[6] + x[7] * x[7] + x[8] * x[8] > 9.0
-                    or abs(x[9]) + abs(x[10]) + abs(x[11]) > 2.0 or x[2] > 1e5):
-                # diverged, tumbling (|roll| > 120°, |pitch| > 86°, rates > 2 rad/s) or faster than 3 m/s:
-                # give up on this window
+            if 0.0 < info[dyn.INFO_STEP_LIMIT] < info[dyn.INFO_STEPS]:
+                # over the step budget: this window and the rest of the chain are not simulated
+                steps[w] = info[dyn.INFO_STEPS] - before
+                stop_t[w] = t[i]
+                out[r:first[w1], :] = np.nan
+                return False
+            if not _flyable(x):
+                # diverged, tumbling or faster than 3 m/s: give up on this window
                 out[r:first[w + 1], :] = np.nan
                 ok = False
                 break
+        steps[w] = info[dyn.INFO_STEPS] - before
     return ok
 
 
@@ -383,6 +415,8 @@ class Context:
     longitudinal: bool = False     # no battery position but pitch measured: steady longitudinal model
     evaluations: int = 0
     seconds_simulated: float = 0.0
+    cost: RunCost = None           # every kernel run's cost (gap.cost), made by make_context
+    step_budget_per_s: float = STEP_BUDGET_PER_S    # kernel substeps per simulated second of a chain
 
     def meas_state(self, i: int) -> np.ndarray:
         """Initial state from the measurement at row i: depth, attitude; speed from the depth rate
@@ -453,10 +487,12 @@ def make_context(m: Measured, vehicle: Vehicle, seg: Segments, window_s: float =
     max_depth = max(float(np.nanmax(ref)) * 1.25 + 50.0, 100.0)
     prof, dz = environment_profile(m, vehicle, max_depth)
     observed = np.isin(seg.phase, list(observed_phases(m, vehicle, seg))) & m.has("heading_deg")
-    return Context(m, vehicle, seg, make_windows(m, seg, window_s), prof, dz, seabed_depth(m),
+    windows = make_windows(m, seg, window_s)
+    return Context(m, vehicle, seg, windows, prof, dz, seabed_depth(m),
                    vehicle.length_m + 2.0, ref, settled_rows(m), measured_turn_rate(m),
                    np.where(observed, YAW_DAMPING, 0.0),
-                   longitudinal=not m.has("battery_mm") and m.has("pitch_deg"))
+                   longitudinal=not m.has("battery_mm") and m.has("pitch_deg"),
+                   cost=RunCost(windows.starts, m.t))
 
 
 SETTLE_S = 60.0
@@ -521,6 +557,8 @@ class Run:
     rows: np.ndarray               # data row of each output row
     out: np.ndarray                # (n, NOUT)
     ok: bool = True
+    steps: np.ndarray = None       # kernel substeps per window
+    stopped: list = field(default_factory=list)    # chains the step budget stopped (_stopped)
 
     def window_slices(self):
         r = 0
@@ -531,8 +569,10 @@ class Run:
 
 def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray | None = None) -> Run:
     """Run the kernel over `windows`; `init[w]` (12) overrides the measured initial state of unchained
-    windows."""
+    windows. The run's cost (substeps per window, wall time) and a stop by the step budget are kept in
+    the Run and added to ctx.cost."""
     m = ctx.m
+    start = time.perf_counter()
     U = kernel_inputs(m, ctx.vehicle, spec)
     x_init = (np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts)
               else np.zeros((0, 12)))
@@ -543,6 +583,8 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
             x_init[w, 5] = math.radians(_nz(m.col("heading_deg")[s]))
     rows = windows.rows()
     out = np.zeros((len(rows), NOUT))
+    steps = np.zeros(len(windows.starts))
+    stop_t = np.full(len(windows.starts), np.nan)
     sb = np.array([[ctx.seabed]])
     if ctx.longitudinal:
         ok = _run_longitudinal(ctx, spec, windows, U, out)
@@ -550,16 +592,35 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
         try:
             ok = _run_windows(x_init, windows.chain, windows.starts, windows.lengths, m.t, U, spec.P,
                               ctx.prof, ctx.dz, np.zeros(1), np.zeros(1), sb, H_DEEP, H_SURFACE,
-                              ctx.surf_zone, ctx.turn_rate, ctx.yaw_gain, out)
+                              ctx.surf_zone, ctx.turn_rate, ctx.yaw_gain, ctx.step_budget_per_s, out, steps,
+                              stop_t)
         except (*ARITHMETIC, SystemError) as e:                               # a model that cannot be flown
             # numba's parallel region hands a kernel's ZeroDivisionError on as a SystemError
             if isinstance(e, SystemError) and not isinstance(e.__cause__, ARITHMETIC):
                 raise
             out[:] = np.nan
             ok = False
+    simulated = float(np.sum((windows.lengths - 1))) * m.dt
     ctx.evaluations += 1
-    ctx.seconds_simulated += float(np.sum((windows.lengths - 1))) * m.dt
-    return Run(windows, rows, out, bool(ok))
+    ctx.seconds_simulated += simulated
+    run = Run(windows, rows, out, bool(ok), steps, _stopped(windows, steps, stop_t - m.t[0]))
+    if ctx.cost is not None:
+        ctx.cost.add(run, simulated, time.perf_counter() - start, full=init is None)
+    return run
+
+
+def _stopped(windows: Windows, steps: np.ndarray, stop_t: np.ndarray) -> list:
+    """The chains the step budget stopped: the window (index among `windows`), its phase, the time it stopped
+    at (`stop_t`, since the record's start) and the substeps of its chain until then."""
+    out = []
+    head = 0
+    for w in range(len(windows.starts)):
+        if not windows.chain[w]:
+            head = w
+        if np.isfinite(stop_t[w]):
+            out.append({"window": w, "phase": windows.phase[w], "t_s": float(stop_t[w]),
+                        "steps": int(steps[head:w + 1].sum())})
+    return out
 
 
 AOA_MAX_RAD = 0.35        # steady longitudinal model: angles of attack searched in [0, 20°]

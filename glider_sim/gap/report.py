@@ -9,13 +9,14 @@ import numpy as np
 import yaml
 
 from . import hindcast as hc
+from .cost import too_stiff
 
 PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before",
                "gap_after", "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before",
                "diverged_fraction_after", "noise_floor", "input_history_spread", "gap_floor", "units",
                "calibration", "updated_vehicle", "verdict",
                "unexplained_channels", "gap_channels_before", "residual_shape", "ambiguous", "not_testable",
-               "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds",
+               "unmeasured_inputs", "segments", "model_evaluations", "simulated_s", "seconds", "cost",
                "locate_before", "locate_after")
 
 
@@ -151,9 +152,30 @@ def _markdown(r: dict, plots: list, title: str) -> str:
         L.append(f"- round {i}: " + "; ".join(ranked))
     L += ["", f"{r['model_evaluations']} model evaluations ({r['simulated_s'] / 3600:.1f} h simulated) "
               f"in {r['seconds']:.1f} s.", ""]
+    if r.get("cost"):
+        L += cost_lines(r["cost"])
     if plots:
         L += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     return "\n".join(L)
+
+
+def cost_lines(cost: dict) -> list[str]:
+    """The report's cost section: evaluations, simulated and wall seconds, the slowest run and the runs the
+    step budget stopped (gap.cost)."""
+    L = ["## Cost", "", f"- {cost['model_evaluations']} model evaluations, "
+         f"{cost['simulated_s']:,.0f} s simulated, {cost['wall_s']:.1f} s wall "
+         f"({cost['kernel_wall_s']:.1f} s in the kernel, {cost['kernel_steps']:,} substeps, "
+         f"{cost['steps_per_simulated_s']:.2f} per simulated second; budget {cost['step_budget_per_s']:g})"]
+    s = cost["slowest_run"]
+    if s:
+        L.append(f"- slowest run: {s['run']} run of {s['windows']} windows, {s['wall_s']:.2f} s wall, "
+                 f"{s['steps']:,} substeps; heaviest window {s['heaviest_window']} "
+                 f"({s['heaviest_window_phase']}, t = {s['heaviest_window_t_s']:,.0f} s, "
+                 f"{s['heaviest_window_steps']:,} substeps)")
+    n = cost["budget_stopped_runs"]
+    L.append(f"- runs stopped by the step budget: {n}" if n else "- no run reached the step budget")
+    L += [f"  - {stop['run']} run: {too_stiff(stop)} ({stop['phase']})" for stop in cost["budget_stopped"]]
+    return L + [""]
 
 
 def calibration_lines(cal: dict) -> list[str]:

@@ -15,6 +15,7 @@ from ..priors import CALIBRATABLE, write_calibration
 from ..vehicle import Vehicle
 from . import hindcast as hc
 from .calibrate import calibrate, parse_calibrate
+from .cost import verdict_note
 from .data import Measured, load_measured
 from .locate import locate, residual_shape
 from .search import (
@@ -99,7 +100,8 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "gap_floor": {"before": floor_b, "after": floor_a}, "units": dict(UNITS),
         "calibration": calibration,
         "updated_vehicle": updated_vehicle_raw(vehicle, found.effects, calibration),
-        "verdict": verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous),
+        "verdict": verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous)
+        + verdict_note(ctx.cost.stopped),
         "unexplained_channels": remaining, "gap_channels_before": search.gap_channels(res_input, floor_b),
         "residual_shape": [residual_shape(ctx, res_after, c, run_after) for c in remaining
                            if c != "position"],
@@ -111,6 +113,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "segments": seg.count(), "search_log": found.log,
         "model_evaluations": ctx.evaluations, "simulated_s": ctx.seconds_simulated,
         "seconds": time.perf_counter() - t_start,
+        "cost": ctx.cost.summary(time.perf_counter() - t_start),
         "_ctx": ctx, "_res_before": res_input, "_res_after": res_after, "_effects": found.effects,
         "_table_before": hc.hindcast_table(ctx, run_input, hc.model_spec(vehicle, {})),
         "_table_after": hc.hindcast_table(ctx, run_after, ev.spec(found.effects)),
