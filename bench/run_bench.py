@@ -79,6 +79,8 @@ def main() -> None:
     }
     from gap_bench import measure_gap  # the model-gap workflow on 4 h and 24 h datasets
     out.update(measure_gap())
+    from gap_bench import measure_gap_shapes  # the workflow on held-back seeds of every data shape
+    out.update(measure_gap_shapes())
     from startup_bench import measure_startup  # `ros2 run glider_sim dynamics_node` to its first tick
     out.update(measure_startup())
     from forecast_bench import measure_forecast  # mission ensembles on Dask, ocean-field sampling cost

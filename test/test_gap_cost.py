@@ -1,0 +1,158 @@
+"""The gap workflow's cost is bounded and reported: advance() stops a diverged state at once instead of
+shrinking its substep towards zero, the hindcast does not start or chain a window from a state it cannot
+fly, every kernel chain has a step budget proportional to its simulated time, a budget stop is a failed
+model that the search goes past and the verdict names, and the cost is in --json and report.md."""
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glider_sim import dynamics as dyn
+from glider_sim.gap import cost
+from glider_sim.gap import hindcast as hc
+from glider_sim.gap.data import load_measured
+from glider_sim.gap.report import write
+from glider_sim.gap.segment import segment
+from glider_sim.gap.synthetic import generate, generate_mission
+from glider_sim.gap.workflow import run_gap
+from glider_sim.measured import write_table
+from glider_sim.vehicle import config_path
+
+MISSION = Path(__file__).parent / "data" / "gap_yo_mission.yaml"
+
+
+@pytest.fixture(scope="module")
+def yo_csv(tmp_path_factory, zhou):
+    rows, meta = generate(MISSION, zhou, {"battery_position_bias": {"mm": 1.0}}, seed=21)
+    path = tmp_path_factory.mktemp("cost") / "yo.csv"
+    write_table(path, rows, meta)
+    return path
+
+
+@pytest.fixture(scope="module")
+def yo_ctx(yo_csv, zhou):
+    m = load_measured(yo_csv, zhou)
+    return hc.make_context(m, zhou, segment(m))
+
+
+def test_a_blown_up_state_is_stopped_at_once(zhou):
+    """A finite state far outside any glider's motion (an explicit step that diverged) made the stability
+    control take 2/λ ∝ 1/speed substeps: ~1e-16 s at 1e15 m/s, an endless loop. advance() now marks it
+    NaN after one substep count, and a physical state still integrates the whole interval."""
+    spec = hc.model_spec(zhou, {})
+    prof, dz = np.zeros((5, 2)), 1000.0
+    prof[dyn.PROF_RHO] = zhou.reference_density
+    sb = np.array([[1e6]])
+    u = np.array(dyn.kernel_inputs(0.0, 0.0))
+    x = np.zeros(12)
+    x[2], x[6:9] = 500.0, (3e7, -2e7, 1e7)
+    info = np.zeros(dyn.NINFO)
+    dyn.advance(x, dyn.FREE, 0.0, 10.0, 2.0, u, spec.P, prof, dz, np.zeros(1), np.zeros(1), sb, info)
+    assert np.all(np.isnan(x)) and info[dyn.INFO_STEPS] == 1.0
+    x = np.zeros(12)
+    x[2], x[6] = 500.0, 0.4
+    info = np.zeros(dyn.NINFO)
+    dyn.advance(x, dyn.FREE, 0.0, 10.0, 2.0, u, spec.P, prof, dz, np.zeros(1), np.zeros(1), sb, info)
+    assert np.all(np.isfinite(x)) and info[dyn.INFO_STEPS] >= 5.0      # 10 s at most 2 s a substep
+
+
+def test_a_window_started_from_a_tumbling_measurement_is_not_integrated(yo_ctx, zhou):
+    """A window re-initialised from a measured state the kernel cannot fly (rolled 138°, pitched 75°, as a
+    tumbling ascent logs it) keeps its first row and is diverged, with no substep taken; the others run."""
+    ctx = yo_ctx
+    w = ctx.windows.subset(np.arange(len(ctx.windows.starts)))       # all unchained
+    init = np.array([ctx.meas_state(s) for s in w.starts])
+    init[2, 3], init[2, 4] = math.radians(138.0), math.radians(75.0)
+    run = hc.simulate(ctx, hc.model_spec(zhou, {}), w, init)
+    sl = list(run.window_slices())[2]
+    assert np.all(np.isfinite(run.out[sl][0])) and np.all(np.isnan(run.out[sl][1:]))
+    assert run.steps[2] == 0 and np.all(run.steps[[0, 1, 3]] > 0) and not run.stopped
+
+
+def test_the_step_budget_stops_a_chain_and_says_where(yo_ctx, zhou):
+    """With the default budget no chain is near it on this data; with a budget below the nominal 2 s
+    substep's 0.5 per second every chain stops where it runs out, its remaining rows NaN (a failed model),
+    and the stop is recorded with its window and time."""
+    ctx = yo_ctx
+    spec = hc.model_spec(zhou, {})
+    run = hc.simulate(ctx, spec, ctx.windows)
+    assert not run.stopped
+    simulated = np.array([(n - 1) * ctx.m.dt for n in ctx.windows.lengths])
+    assert run.steps.sum() / simulated.sum() < 0.2 * cost.STEP_BUDGET_PER_S
+    stops_before = len(ctx.cost.stopped)
+    budget = ctx.step_budget_per_s
+    ctx.step_budget_per_s = 0.2
+    try:
+        stiff = hc.simulate(ctx, spec, ctx.windows)
+    finally:
+        ctx.step_budget_per_s = budget
+    assert stiff.stopped and not stiff.ok
+    first = stiff.stopped[0]
+    heads = [w for w in range(len(ctx.windows.starts)) if w == 0 or not ctx.windows.chain[w]]
+    head = max(h for h in heads if h <= first["window"])
+    chain_s = sum(simulated[head:next((h for h in heads if h > head), len(simulated))])
+    assert first["steps"] == pytest.approx(0.2 * chain_s, abs=2)      # the budget, then one more
+    sl = list(stiff.window_slices())[first["window"]]
+    t = ctx.m.t[stiff.rows[sl]] - ctx.m.t[0]
+    later = t > first["t_s"] + ctx.m.dt
+    assert later.any() and np.all(np.isnan(stiff.out[sl][later]))
+    assert 0.0 <= first["t_s"] <= ctx.m.t[-1] - ctx.m.t[0]
+    recorded = ctx.cost.stopped[stops_before:]
+    assert len(recorded) == len(stiff.stopped) and recorded[0]["run"] == "full"
+    text = cost.too_stiff(recorded[0])
+    assert re.fullmatch(r"too stiff: [\d,.]+( M)? steps in window \d+ at t = [\d,]+ s", text), text
+    assert cost.too_stiff({"steps": 2_100_000, "window": 14, "t_s": 31200.0}) == \
+        "too stiff: 2.1 M steps in window 14 at t = 31,200 s"
+
+
+def test_the_search_goes_past_a_budget_stopped_candidate_and_the_verdict_names_it(yo_csv, zhou, tmp_path,
+                                                                                 monkeypatch):
+    """Every run of the lateral-CG candidate is made too stiff (a budget far below the nominal substeps):
+    the search counts it as a failed model, still names the hidden battery bias, and the verdict, --json
+    and report.md say which runs the budget stopped; the cost figures are there."""
+    nominal = hc.model_spec(zhou, {}).P[dyn.Param.FM_Y]
+    simulate = hc.simulate
+
+    def stiff_lateral_cg(ctx, spec, windows, init=None):
+        budget = ctx.step_budget_per_s
+        if spec.P[dyn.Param.FM_Y] != nominal:
+            ctx.step_budget_per_s = 0.01
+        try:
+            return simulate(ctx, spec, windows, init)
+        finally:
+            ctx.step_budget_per_s = budget
+    monkeypatch.setattr(hc, "simulate", stiff_lateral_cg)
+    result = run_gap(yo_csv, zhou)
+    assert [n["name"] for n in result["named_effects"]] == ["battery_position_bias"], result["verdict"]
+    c = result["cost"]
+    assert c["budget_stopped_runs"] > 0 and "stopped by the step budget" in result["verdict"]
+    assert "too stiff:" in result["verdict"]
+    assert c["model_evaluations"] == result["model_evaluations"] > 10
+    assert c["simulated_s"] == result["simulated_s"] > 0 and 0 < c["kernel_wall_s"] < c["wall_s"]
+    slowest = c["slowest_run"]
+    assert slowest["wall_s"] > 0 and slowest["steps"] > 0 and slowest["heaviest_window_steps"] > 0
+    summary = write(result, tmp_path / "gap")
+    assert summary["cost"]["budget_stopped_runs"] == c["budget_stopped_runs"]
+    text = (tmp_path / "gap" / "report.md").read_text()
+    assert "## Cost" in text and "slowest run:" in text and "too stiff:" in text
+
+
+@pytest.mark.slow
+def test_the_lateral_cg_mooring_that_spun_is_named_with_no_budget_stop(tmp_path):
+    """The default mooring flown by the controller with a hidden 3 mm lateral CG offset, logged every 10 s
+    (sensor-noise seed 2): the truth tumbles in an ascent, the named model's full run re-starts a window
+    from that measured tumble, and the kernel's step control used to chase the diverged state to
+    ~1e-16 s substeps. The offset is named within 10 %, and no run meets the step budget."""
+    mission = config_path("missions/virtual_mooring.yaml")
+    rows, meta = generate_mission(mission, {"cg_lateral_offset": {"y_mm": 3.0}}, seed=2, period_s=10.0)
+    csv = tmp_path / "mooring.csv"
+    write_table(csv, rows, meta)
+    from glider_control.config import load_mission
+    result = run_gap(csv, load_mission(mission).scenario.vehicle)
+    named = {n["name"]: n["params"] for n in result["named_effects"]}
+    assert named["cg_lateral_offset"]["y_mm"] == pytest.approx(3.0, rel=0.1), result["verdict"]
+    c = result["cost"]
+    assert c["budget_stopped_runs"] == 0
+    assert c["kernel_steps"] < 0.1 * cost.STEP_BUDGET_PER_S * c["simulated_s"]
