@@ -58,17 +58,22 @@ def test_a_blown_up_state_is_stopped_at_once(zhou):
     assert np.all(np.isfinite(x)) and info[dyn.INFO_STEPS] >= 5.0      # 10 s at most 2 s a substep
 
 
-def test_a_window_started_from_a_tumbling_measurement_is_not_integrated(yo_ctx, zhou):
-    """A window re-initialised from a measured state the kernel cannot fly (rolled 138°, pitched 75°, as a
-    tumbling ascent logs it) keeps its first row and is diverged, with no substep taken; the others run."""
+def test_a_window_started_from_a_tumbling_measurement_costs_no_more_than_a_flight(yo_ctx, zhou):
+    """A window re-initialised from a measured state the kernel cannot fly for long (rolled 138°, pitched
+    75°, as a tumbling ascent logs it) keeps its first row; the kernel flies out of it or diverges, and
+    either way it takes no more than 10 substeps per simulated second (the nominal 0.5-2 s substeps take
+    0.5-2)."""
     ctx = yo_ctx
     w = ctx.windows.subset(np.arange(len(ctx.windows.starts)))       # all unchained
     init = np.array([ctx.meas_state(s) for s in w.starts])
-    init[2, 3], init[2, 4] = math.radians(138.0), math.radians(75.0)
+    k = int(np.argmax([p in ("dive", "climb") for p in w.phase]))
+    init[k, 3], init[k, 4] = math.radians(138.0), math.radians(75.0)
     run = hc.simulate(ctx, hc.model_spec(zhou, {}), w, init)
-    sl = list(run.window_slices())[2]
-    assert np.all(np.isfinite(run.out[sl][0])) and np.all(np.isnan(run.out[sl][1:]))
-    assert run.steps[2] == 0 and np.all(run.steps[[0, 1, 3]] > 0) and not run.stopped
+    sl = list(run.window_slices())[k]
+    assert np.all(np.isfinite(run.out[sl][0])) and not run.stopped
+    seconds = (w.lengths[k] - 1) * ctx.m.dt
+    assert 0 < run.steps[k] <= 10 * seconds
+    assert np.all(run.steps > 0)
 
 
 def test_the_step_budget_stops_a_chain_and_says_where(yo_ctx, zhou):

@@ -275,9 +275,10 @@ def _run_windows(x_init, chain, starts, lengths, t, U, P, prof, dz, sb_n, sb_e, 
 def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz, sb_n, sb_e, sb_d, h_deep,
                h_surf, surf_zone, turn_rate, yaw_gain, budget_per_s, out, steps, stop_t):
     """Windows w0..w1-1 in order, each continuing the previous one's state where chained and that state
-    is flyable (_flyable), else from its initial state. A window whose initial state is not flyable (a
-    measured tumble) is not integrated. The chain's substeps are counted against its step budget; past it
-    the chain stops and its remaining rows are NaN, as after a divergence."""
+    is flyable (_flyable), else from its initial state (which may be a measured tumble: the kernel flies
+    out of it or diverges, and advance() stops a blow-up at once). The chain's substeps are counted
+    against its step budget; past it the chain stops and its remaining rows are NaN, as after a
+    divergence."""
     x = np.zeros(12)
     info = np.zeros(dyn.NINFO)
     seconds = 0.0
@@ -304,10 +305,6 @@ def _run_chain(w0, w1, x_init, chain, starts, lengths, first, t, U, P, prof, dz,
             _flight_outputs(x, mode, out[r])
             r += 1
             if k == lengths[w] - 1:
-                break
-            if k == 0 and not _flyable(x):
-                out[r:first[w + 1], :] = np.nan
-                ok = False
                 break
             dt = t[i + 1] - t[i]
             slow = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] < 0.1225     # < 0.35 m/s: rotation lightly damped
