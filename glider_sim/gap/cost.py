@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# Substeps allowed per simulated second of a chain. The kernel's nominal substep is 0.5-2 s
-# (hindcast.H_SURFACE, H_DEEP); stability control shortens it at the surface crossing and when the hull
-# pierces the surface. The largest legitimate count seen is far below this on every data shape
-# (docs/gap_cost.md); at about 10 µs a substep it bounds a 24 h full run to a few tens of seconds.
+# Substeps allowed per simulated second of a chain: 25x the nominal 2 s substep's and more than the 0.5 s
+# surface substep's (hindcast.H_DEEP, H_SURFACE), for the stability control's shortening while the hull
+# pierces the surface; what a chain costs at most is proportional to its simulated time
+# (docs/gap_cost.md gives the rates measured on every data shape).
 STEP_BUDGET_PER_S = 50.0
 
 
