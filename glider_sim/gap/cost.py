@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# Substeps allowed per simulated second of a chain: 25x the nominal 2 s substep's and more than the 0.5 s
-# surface substep's (hindcast.H_DEEP, H_SURFACE), for the stability control's shortening while the hull
-# pierces the surface; what a chain costs at most is proportional to its simulated time
+# Substeps allowed per simulated second of a chain: 100x the rate of the nominal 2 s substep and 25x that
+# of the 0.5 s surface substep (hindcast.H_DEEP, H_SURFACE), room for the stability control's shortening
+# while the hull pierces the surface; what a chain costs at most is proportional to its simulated time
 # (docs/gap_cost.md gives the rates measured on every data shape).
 STEP_BUDGET_PER_S = 50.0
 
