@@ -1,6 +1,6 @@
 """The gap workflow's cost is bounded and reported: advance() stops a diverged state at once instead of
-shrinking its substep towards zero, the hindcast does not start or chain a window from a state it cannot
-fly, every kernel chain has a step budget proportional to its simulated time, a budget stop is a failed
+shrinking its substep towards zero, a window started from a measured tumble costs no more than a flight,
+every kernel chain has a step budget proportional to its simulated time, a budget stop is a failed
 model that the search goes past and the verdict names, and the cost is in --json and report.md."""
 import math
 import re
