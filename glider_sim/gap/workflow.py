@@ -16,6 +16,7 @@ from ..vehicle import Vehicle
 from . import flight_check
 from . import hindcast as hc
 from .calibrate import calibrate, parse_calibrate
+from .cost import verdict_note
 from .data import Measured, load_measured
 from .locate import locate, residual_shape
 from .search import (
@@ -111,7 +112,8 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "updated_vehicle": updated_vehicle_raw(vehicle, found.effects, calibration, m.source,
                                                flight["flies"]),
         "verdict": (verdict(named, remaining, bool(search.gap_channels(res_cal, floor_b)), found.ambiguous)
-                    if flight["flies"] else flight_check.verdict(flight, bool(names))),
+                    if flight["flies"] else flight_check.verdict(flight, bool(names)))
+        + verdict_note(ctx.cost.stopped),
         "flies": flight["flies"], "flight": flight,
         "unexplained_channels": remaining, "gap_channels_before": search.gap_channels(res_input, floor_b),
         "residual_shape": [residual_shape(ctx, res_after, c, run_after) for c in remaining
@@ -124,6 +126,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "segments": seg.count(), "search_log": found.log,
         "model_evaluations": ctx.evaluations, "simulated_s": ctx.seconds_simulated,
         "seconds": time.perf_counter() - t_start,
+        "cost": ctx.cost.summary(time.perf_counter() - t_start),
         "_ctx": ctx, "_res_before": res_input, "_res_after": res_after, "_effects": found.effects,
         "_table_before": hc.hindcast_table(ctx, run_input, hc.model_spec(vehicle, {})),
         "_table_after": hc.hindcast_table(ctx, run_after, ev.spec(found.effects)),
