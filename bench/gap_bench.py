@@ -44,13 +44,9 @@ def _one(scenario: str, workdir: Path) -> dict:
 
 
 def _shared() -> Path:
-    """The shared data beside the repository, GLIDER_SIM_SHARED, or the machine's /work/shared."""
+    """The shared data beside the repository (../shared), or where GLIDER_SIM_SHARED says."""
     import os
-    for c in ([os.environ["GLIDER_SIM_SHARED"]] if "GLIDER_SIM_SHARED" in os.environ else []) + [
-            str(Path(__file__).resolve().parents[2] / "shared"), "/work/shared"]:
-        if (Path(c) / "data" / "slocum").is_dir():
-            return Path(c)
-    return Path("/work/shared")
+    return Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
 
 
 def _real(workdir: Path) -> dict:

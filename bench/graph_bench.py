@@ -1,4 +1,4 @@
-"""Real-time factor of the ROS 2 graph on the default 2-cycle virtual-mooring scenario."""
+"""Real-time factor of the ROS 2 graph on the virtual-mooring scenario (`cycles` of it)."""
 from __future__ import annotations
 
 import contextlib
@@ -16,13 +16,13 @@ from glider_sim.launcher import failed_nodes, launch
 from glider_sim.vehicle import config_path
 
 
-def _files(tmp: Path) -> Path:
+def _files(tmp: Path, cycles: int) -> Path:
     scenario = yaml.safe_load(config_path("scenarios/virtual_mooring_24h.yaml").read_text())
-    scenario["cycles"] = 2
+    scenario["cycles"] = cycles
     scenario["vehicle"] = str(config_path("vehicles/tsukuyomi.yaml"))
-    (tmp / "mooring_2cycles.yaml").write_text(yaml.safe_dump(scenario))
+    (tmp / "mooring.yaml").write_text(yaml.safe_dump(scenario))
     params = yaml.safe_load(config_path("ros/graph.params.yaml").read_text())
-    params["/**"]["ros__parameters"]["scenario"] = str(tmp / "mooring_2cycles.yaml")
+    params["/**"]["ros__parameters"]["scenario"] = str(tmp / "mooring.yaml")
     (tmp / "params.yaml").write_text(yaml.safe_dump(params))
     return tmp / "params.yaml"
 
@@ -42,7 +42,7 @@ def busy_cores(count: int):
 
 
 def graph_rtf(single_process: bool, record: bool, domain: int,
-              busy: int = 0) -> tuple[float, float, float, dict]:
+              busy: int = 0, cycles: int = 2) -> tuple[float, float, float, dict]:
     """(real-time factor, simulated seconds, stop seconds, messages missing from the bag per topic).
     Wall time counts from process start to the end of the schedule; stop seconds from there until
     every node has exited (with the recorder: until the bag is closed, so a recorder that lags
@@ -50,7 +50,7 @@ def graph_rtf(single_process: bool, record: bool, domain: int,
     with tempfile.TemporaryDirectory() as tmp, busy_cores(busy):
         tmp = Path(tmp)
         start = time.perf_counter()
-        result = launch(_files(tmp), tmp / "bag", single_process=single_process, record=record,
+        result = launch(_files(tmp, cycles), tmp / "bag", single_process=single_process, record=record,
                         env={"ROS_DOMAIN_ID": str(domain)}, timeout_s=3600)
         if failed_nodes(result):
             raise RuntimeError(f"graph run failed: {failed_nodes(result)}")

@@ -75,7 +75,7 @@ def recorded_qos(depth: int):
     transient local, so that a recorder whose reader matched a writer late still gets what the writer
     sent before. Under load the reader side of a match can trail the writer side by hundreds of ticks:
     the writers had matched the recorder (the start-up check), its reader had not matched them, and a
-    volatile reader dropped those messages (787 joint states of a yo, from t = 1 s)."""
+    volatile reader would drop those messages."""
     return latched_qos(depth)
 
 

@@ -165,7 +165,7 @@ class Environment:
         return env
 
     def set_seabed_grid(self, north_m: list, east_m: list, depth_m: list) -> None:
-        """Replace the seabed by a grid (north axis, east axis, depth[north][east]) in the map frame."""
+        """Replace the seabed by a grid (north axis, east axis, `depth[north][east]`) in the map frame."""
         self._seabed = (list(north_m), list(east_m), [list(row) for row in depth_m])
 
     def set_water_column(self, depth_m, density_kgm3, temperature_c) -> None:

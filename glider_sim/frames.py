@@ -76,8 +76,8 @@ def latlon_from_local(north_m: float, east_m: float, lat0_deg: float, lon0_deg: 
 
 
 # ---- quaternions (ROS) ---------------------------------------------------------------------
-# Closed forms on scalars: they run three times per lockstep tick in the ROS graph, where scipy's
-# Rotation costs 40-70 µs a call against 2-7 µs; test_frames checks both against Rotation.
+# Closed forms on scalars: they run three times per lockstep tick in the ROS graph, where a call of
+# scipy's Rotation costs about ten times more; test_frames checks both against Rotation.
 
 def quaternion_from_euler(roll: float, pitch: float, heading: float) -> tuple[float, float, float, float]:
     """(x, y, z, w) of base_link (FLU) in map (ENU) for engine ZYX angles: the ZYX rotation

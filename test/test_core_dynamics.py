@@ -255,8 +255,8 @@ def test_integrator_keeps_a_steady_spiral_exactly(tsukuyomi):
 def test_buoyant_nose_up_tsukuyomi_lifts_off_at_once_and_does_not_re_land(tsukuyomi):
     """The virtual mooring's ascent from the seabed (Nakamura 2013 §I): battery at -12 mm (nose up),
     then a small net lift. The hull pivots on its tail as it rotates nose up; a buoyant hull touching
-    the bottom is not a landing (dynamics.pivot_on_seabed). Before, each tail contact re-landed it level
-    and at rest, and it stayed on the bottom until the pump had reached ~+270 cc (1500 s)."""
+    the bottom is not a landing (dynamics.pivot_on_seabed): re-landing it level and at rest at each tail
+    contact would hold it on the bottom long after it is buoyant."""
     env = seabed_env(3000.0, 1025.0, east_current=0.15)
     sim = Simulator(tsukuyomi, env)
     sim.reset(depth_m=2990.0, actuators={"pump": -300.0, "battery": 0.0})

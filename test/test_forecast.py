@@ -239,7 +239,7 @@ def test_members_differ_by_their_current_error_and_a_failed_member_says_why(tmp_
 
 
 def test_truth_check_small(tmp_path):
-    """The 40-seed study is docs/forecast/coverage_study.py (README). Here, 3 seeds of 8 members on a
+    """The 40-seed study is docs/forecast/coverage_study.py (docs/forecast.md). Here 3 seeds of 8 members on a
     one-cycle mission: every truth lies inside its ensemble's 99 % ellipse."""
     from glider_sim.forecast.ensemble import dask_client
 
@@ -248,7 +248,7 @@ def test_truth_check_small(tmp_path):
     )
     with dask_client(workers=2) as client:
         rows = truth_check(template, [1, 2, 3], 8, client, start_window_h=24.0, progress=False, level=0.99)
-    # a member may capsize at lift-off in this 500 m variant's 0.25 m/s bottom current (README, Limits)
+    # a member may capsize at lift-off in this 500 m variant's 0.25 m/s bottom current (docs/forecast.md)
     assert len(rows) == 3 and all(r["d2"] is not None and r["reached"] >= 6 for r in rows)
     assert coverage(rows, "hotelling") == (1.0, 3)
 

@@ -45,7 +45,7 @@ def test_clean_closed_loop_mooring_names_only_the_current_it_carries(mooring_tab
     # (the smallest separable bias is ~29°, the library detects from 15°), and the report says so
     assert "fly one way" in result["not_testable"]["compass_bias"]
     # Tsukuyomi's glide modes are all real (test_core_steady): the hindcast runs no turn-rate observer
-    assert not result["_ctx"].yaw_gain.any()
+    assert result["observer_phases"] == []
 
 
 def test_a_flight_gap_nothing_explains_does_not_veto_the_current(tmp_path):
@@ -83,11 +83,10 @@ def test_a_pump_bias_on_the_mooring_is_reported_with_its_equivalent(tmp_path):
 def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     """The Slocum mooring (config/missions/slocum_mooring.yaml, 150 m seabed, wingtip roll control), clean,
     seed 0. Its climbs have a lightly damped lateral mode (σ = +0.007/s, 9.1 s period: test_core_steady)
-    that the onboard roll loop damps between the logged rows; an open-loop replay left the climb roll
-    2-10 deg off (verdict: depth, pitch and roll unexplained, gap shrink -3.4 at 10 s). With the turn-rate
-    observer in the climbs and each flight after a seabed rest started at the measured lift-off, only the
-    0.10 m/s east current is named (0.1027 m/s measured at 10 s) and no channel is left unexplained:
-    roll 0.153 deg against its 0.15 deg floor at 10 s, 0.129 at 1 s."""
+    that the onboard roll loop damps between the logged rows, and an open-loop replay of the logged
+    wingtip does not (docs/gap.md gives what it left). With the turn-rate observer in the climbs and each
+    flight after a seabed rest started at the measured lift-off, only the 0.10 m/s east current is named
+    and no channel is left unexplained: the roll residual stays within 1.2 times its noise floor."""
     mission = config_path("missions/slocum_mooring.yaml")
     rows, meta = generate_mission(mission, {}, seed=0, period_s=period_s)
     csv = tmp_path / "slocum.csv"
@@ -96,12 +95,11 @@ def test_the_slocum_mooring_ends_in_no_significant_gap(period_s, tmp_path):
     assert result["verdict"] == "named ocean_current"
     current = result["named_effects"][0]["params"]
     assert current["east_mps"] == pytest.approx(0.10, abs=0.005) and abs(current["north_mps"]) < 0.015
-    ctx = result["_ctx"]
-    assert set(ctx.seg.phase[ctx.yaw_gain > 0]) == {"climb"}
+    assert result["observer_phases"] == ["climb"]
     assert result["rmse_after"]["roll"] < 1.2 * result["noise_floor"]["roll"]
     assert result["gap_shrink"] > 0.9
     # the move-time part of the input-history spread is first order in the logging interval: the
-    # heading's is 0.050 deg at 1 s and 0.499 deg at 10 s
+    # heading's grows in proportion to it
     spread = result["input_history_spread"]["before"]
     assert spread["heading"] == pytest.approx(0.05 * period_s, rel=0.3)
 

@@ -11,12 +11,9 @@ import pytest
 from glider_sim.cli import main as gap_main
 from glider_sim.gap.data import load_measured
 
-# the shared data sits beside the repository; a clone elsewhere finds it through GLIDER_SIM_SHARED
-# or at the machine's /work/shared
-_CANDIDATES = [Path(os.environ["GLIDER_SIM_SHARED"])] if "GLIDER_SIM_SHARED" in os.environ else []
-_CANDIDATES += [Path(__file__).resolve().parent.parent.parent / "shared", Path("/work/shared")]
-SLOCUM = next((c / "data" / "slocum" for c in _CANDIDATES if (c / "data" / "slocum").is_dir()),
-              _CANDIDATES[-1] / "data" / "slocum")
+# the shared data sits beside the repository (../shared); GLIDER_SIM_SHARED names another place
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+SLOCUM = SHARED / "data" / "slocum"
 AMADEUS = SLOCUM / "amadeus-2014-204-05-000.dbd"
 ZHOU = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "slocum_zhou.yaml"
 pytestmark = pytest.mark.skipif(not AMADEUS.exists(), reason="shared Slocum data not present")

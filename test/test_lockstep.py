@@ -170,7 +170,7 @@ def test_a_controller_that_left_the_graph_is_no_longer_waited_for():
 
 def test_the_first_tick_waits_until_every_controller_listens():
     """A controller whose subscriptions have not matched yet would miss the state at t = 0 and
-    answer a tick late (seen under load: 6.9 deg of pitch off the engine run)."""
+    answer a tick late, and the graph's run would leave the engine's."""
     p = started(controllers=("mission_node",))
     p.graph({"mission_node"}, False, False, listening=set())
     assert p.advance(0.0) == [] and p.waiting_for() == "controllers mission_node"

@@ -1,4 +1,4 @@
-"""The truth check of the forecast's 95 % ellipses over many seeds (README, "Forecast").
+"""The truth check of the forecast's 95 % ellipses over many seeds (docs/forecast.md).
 
     .venv/bin/python docs/forecast/coverage_study.py [--members 15] [--tune 10] [--report 40] [--workers 2]
 

@@ -1,4 +1,4 @@
-"""Renders a forecast's surfacings.geojson on a web map, as a browser shows it (README picture).
+"""Renders a forecast's surfacings.geojson on a web map, as a browser shows it (docs/forecast.md).
 
     npm install --prefix /tmp/leaf leaflet@1.9.4          # the map library (npm registry)
     apt-get install chromium                              # headless browser (Debian)

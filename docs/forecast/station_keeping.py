@@ -1,5 +1,5 @@
 """Station keeping of the default mission in the shipped sample field, with and without GPS
-correction of the current estimate (README, "Forecast"):
+correction of the current estimate (docs/forecast.md):
 
     .venv/bin/python docs/forecast/station_keeping.py [--cycles 5]
 

@@ -16,7 +16,7 @@ DETECT_SIGMA, RESOLUTION) were set on Slocum yos in earlier work and are not cha
 
     PYTHONPATH=. python docs/gap_validation/closed_loop_study.py [--shapes slocum] [--seeds 0,1,2]
         [--periods 10,4,1] [--out FILE]   (--merge FILE... --out FILE joins the rows of several runs)
-writes docs/gap_validation/closed_loop.json and prints the table for the README.
+writes docs/gap_validation/closed_loop.json and prints the table for docs/gap.md.
 """
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ pair; parameter error = relative (glider_sim.gap.synthetic.parameter_error); a f
 anything else named (on clean runs: anything named); gap shrink as the workflow reports it.
 
     PYTHONPATH=. python docs/gap_validation/yo_study.py [--seeds 1000,1001,1002] [--out FILE]
-writes docs/gap_validation/yo_held_out.json and prints the table for the README.
+writes docs/gap_validation/yo_held_out.json and prints the table for docs/gap.md.
 """
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ Ellipse methods (positions in metres north/east of the watch-circle centre; n me
   radius² = p(n−1)(n+1)/(n(n−p))·F_{p,n−p}(level) (Hotelling T², e.g. Chew 1966, JASA 61, Eq. 3.3);
 - `empirical`: the ⌈level·(n+1)⌉-th smallest Mahalanobis radius² of the members themselves (the
   rank rule of conformal prediction, Vovk et al. 2005 §2.2), so no Gaussian shape is assumed.
-Which one the forecast uses was chosen on tuning seeds and checked on others (README, "Forecast").
+Which one the forecast uses was chosen on tuning seeds and checked on others (docs/forecast.md).
 """
 
 from __future__ import annotations

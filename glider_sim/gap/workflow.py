@@ -109,6 +109,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
                               if not m.has(ACTUATOR_COLUMNS[a])],
         "locate_before": locate(ctx, res_input, run_input), "locate_after": locate(ctx, res_after, run_after),
         "segments": seg.count(), "search_log": found.log,
+        "observer_phases": sorted({str(p) for p in ctx.seg.phase[ctx.yaw_gain > 0]}),  # turn-rate observer on
         "model_evaluations": ctx.evaluations, "simulated_s": ctx.seconds_simulated,
         "seconds": time.perf_counter() - t_start,
         "_ctx": ctx, "_res_before": res_input, "_res_after": res_after, "_effects": found.effects,

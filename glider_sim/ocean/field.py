@@ -253,7 +253,7 @@ class WaterField:
 
 def read_bathymetry(spec: FileSpec, region: Region, origin_lat: float, origin_lon: float):
     """GEBCO `elevation(lat, lon)` (m, positive up) as the kernel's seabed grid: (north axis, east axis,
-    depth[north][east]) in the local map frame. Land (elevation > 0) is a seabed at 0 m."""
+    `depth[north][east]`) in the local map frame. Land (elevation > 0) is a seabed at 0 m."""
     path = spec.path
     ds = open_dataset(path)
     try:
