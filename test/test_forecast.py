@@ -238,6 +238,7 @@ def test_members_differ_by_their_current_error_and_a_failed_member_says_why(tmp_
     assert heavy["params"]["effects.net_mass_error.g"] == pytest.approx(3000.0, abs=5.0)
 
 
+@pytest.mark.slow
 def test_truth_check_small(tmp_path):
     """The 40-seed study is docs/forecast/coverage_study.py (docs/forecast.md). Here 3 seeds of 8 members on a
     one-cycle mission: every truth lies inside its ensemble's 99 % ellipse."""
@@ -273,6 +274,7 @@ def run_env() -> dict:
     return env
 
 
+@pytest.mark.slow
 def test_forecast_on_the_default_mission_with_the_shipped_sample_on_a_local_cluster(tmp_path):
     out = tmp_path / "fc"
     proc = subprocess.run(
@@ -359,6 +361,7 @@ def stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_forecast_on_a_dask_scheduler_and_worker_on_localhost(tmp_path):
     dask = Path(sys.executable).parent / "dask"
     port = free_port()

@@ -85,6 +85,7 @@ def test_cache_files_beside_the_data_or_named_are_found_and_missing_ones_named(t
     assert abs(np.nanmedian(m.col("battery_mm"))) < 1.0                         # 0.405 in about 0.4073 in
 
 
+@pytest.mark.slow
 def test_simulate_refuses_a_mission_file_and_mission_writes_the_gap_table(tmp_path, capsys):
     from glider_sim.cli import main
     from glider_sim.gap.data import load_measured
@@ -102,6 +103,7 @@ def test_simulate_refuses_a_mission_file_and_mission_writes_the_gap_table(tmp_pa
     assert len(m.fix_t) >= 2 and m.has("pump_cc") and m.has("battery_mm")
 
 
+@pytest.mark.slow
 @needs_comet
 @pytest.mark.parametrize("segment", ["comet-2019-222-02-154", "comet-2019-222-02-156"])
 def test_per_dive_current_and_flight_products_on_comet(tmp_path, segment, capsys):
@@ -142,6 +144,7 @@ def test_fit_windows_keep_dives_and_climbs_in_proportion():
     assert fit_subset(windows, phases, 1) == windows
 
 
+@pytest.mark.slow
 @needs_comet
 def test_comet_calibration_agrees_with_the_peer_method_on_the_same_file():
     """MAP calibration of the G2 on comet 222-02-154 against gliderflight's own glidertrim run on the same

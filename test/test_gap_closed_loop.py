@@ -11,6 +11,8 @@ from glider_sim.gap.workflow import gap_shrink, gap_size, run_gap
 from glider_sim.measured import write_table
 from glider_sim.vehicle import config_path
 
+pytestmark = pytest.mark.slow              # closed-loop missions, each with a gap search
+
 MISSION = config_path("missions/virtual_mooring.yaml")
 
 CURRENT_EAST_MPS = 0.15            # config/missions/virtual_mooring.yaml

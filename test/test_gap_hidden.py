@@ -14,6 +14,8 @@ from glider_sim.gap.synthetic import DETECTABLE, draw_hidden, generate, paramete
 from glider_sim.gap.workflow import run_gap
 from glider_sim.measured import write_table
 
+pytestmark = pytest.mark.slow              # a gap search per hidden effect
+
 MISSION = Path(__file__).parent / "data" / "gap_yo_mission.yaml"
 EFFECTS = sorted(DETECTABLE)
 BANDS = [(1.0, 1.5), (1.5, 2.2), (2.2, 3.0)]        # three magnitudes per effect, all above threshold
@@ -26,7 +28,6 @@ def _run(tmp_path, vehicle, effects, seed, **kw):
     return run_gap(path, vehicle)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name,band", [(n, b) for n in EFFECTS for b in range(3)])
 def test_hidden_effect_is_named_fitted_and_closes_the_gap(tmp_path, zhou, name, band):
     rng = np.random.default_rng([EFFECTS.index(name), band, 5])

@@ -57,6 +57,7 @@ SEBASTIAN = SLOCUM / "sebastian-2014-204-05-000.dbd"
 G2 = ZHOU.with_name("slocum_g2_shallow.yaml")
 
 
+@pytest.mark.slow
 def test_another_g2_with_its_trim_prior_widened_calibrates_the_trim(tmp_path, capsys):
     """The G2 file is comet's glider; sebastian (2014) is another G2 whose trim it does not tell. With the
     file's 1 mm battery-neutral prior the search named a −20° pitch sensor bias; with `--prior

@@ -221,6 +221,7 @@ def test_csv_with_a_subset_of_columns_nans_and_gaps(tmp_path, zhou):
     assert r["unmeasured_inputs"] == ["roll_mass_mm"]
 
 
+@pytest.mark.slow
 def test_pump_bias_and_mass_error_are_reported_ambiguous_on_tsukuyomi(tmp_path, tsukuyomi):
     """Tsukuyomi's pump acts at the CB and the water is uniform: ρ·g·ΔV and Δm·g are the same force."""
     rows, meta = generate(config_path("scenarios/glide_4h.yaml"), tsukuyomi,

@@ -97,6 +97,7 @@ def station_keeping(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_gps_correction_keeps_four_of_five_surfacings_in_the_watch_circle(station_keeping):
     ctl = station_keeping[True]
     surfacings = [s for s in ctl.surfacings if s["cycle"] > 0]
@@ -107,6 +108,7 @@ def test_gps_correction_keeps_four_of_five_surfacings_in_the_watch_circle(statio
     assert math.hypot(ctl.dr.current_north_mps + 0.1, ctl.dr.current_east_mps - 0.1732) < 0.03
 
 
+@pytest.mark.slow
 def test_without_gps_correction_the_vehicle_drifts_out(station_keeping):
     surfacings = [s for s in station_keeping[False].surfacings if s["cycle"] > 0]
     distances = [s["distance_m"] for s in surfacings]
@@ -148,6 +150,7 @@ FAULT_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reason", list(FAULT_CASES))
 def test_every_fault_ends_in_an_emergency_ascent_at_the_surface(reason, tmp_path):
     base, faults, edit = FAULT_CASES[reason]
@@ -162,6 +165,7 @@ def test_every_fault_ends_in_an_emergency_ascent_at_the_surface(reason, tmp_path
     assert ctl.diagnostics()["reason"] == reason
 
 
+@pytest.mark.slow
 def test_a_stuck_pump_is_survived_by_the_drop_weight(tmp_path):
     runner = MissionRunner(load_mission(MOORING), faults=[Fault("pump_stuck", depth_m=1000.0)]).run()
     notes = [e["note"] for e in runner.controller.events]
@@ -185,6 +189,7 @@ def _steady_glide(tmp_path, base, course, y_mm):
     return mission, MissionRunner(mission, output_period_s=1.0).run()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("base, y_mm", [(MOORING, 0.2), (SLOCUM, 0.3)], ids=["tsukuyomi", "slocum"])
 def test_pitch_and_heading_settle_in_steady_glide(base, y_mm, tmp_path):
     course = 45.0
@@ -243,6 +248,7 @@ def test_pid_anti_windup_rate_limit_and_deadband():
     assert pid2.update(1.6, 0.0, 1.0) == 1.6
 
 
+@pytest.mark.slow
 def test_changes_apply_between_cycles_and_pause_holds_at_the_surface(tmp_path):
     runner = MissionRunner(load_mission(MOORING))
     ctl = runner.controller
@@ -310,6 +316,7 @@ def test_bad_mission_yaml_is_refused_naming_the_field(field, tmp_path):
     assert err.value.field == field and str(path) in str(err.value)
 
 
+@pytest.mark.slow
 def test_mission_cli_prints_the_summary_and_writes_the_plots(tmp_path, capsys):
     from glider_sim.cli import main
     def one_short_cycle(d):

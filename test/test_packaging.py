@@ -10,6 +10,8 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 PIN_RE = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([A-Za-z0-9.+!_-]+)$")
 
@@ -53,6 +55,14 @@ def test_bench_requirements_pinned_and_separate():
     bench = _read_pins(REPO / "requirements-bench.txt")
     assert "gliderflight" in bench
     assert "gliderflight" not in _read_pins(REPO / "requirements.txt")
+
+
+def test_docs_requirements_pinned_and_separate():
+    """The site's tools (`make docs`, mkdocs --strict in `make test`) are pinned in their own file."""
+    docs = _read_pins(REPO / "requirements-docs.txt")
+    assert {"mkdocs", "mkdocs-material", "mkdocstrings", "mkdocstrings-python"} <= set(docs)
+    assert not set(docs) & set(_read_pins(REPO / "requirements.txt"))
+    assert "requirements-docs.txt" in (REPO / "Makefile").read_text()
 
 
 def test_ament_index_finds_installed_package(monkeypatch):
@@ -105,6 +115,7 @@ def test_install_requires_is_declared_and_the_lock_satisfies_it():
     assert not names & {"pytest", "rosbags", "ruff", "gliderflight"}      # test and bench tools stay out
 
 
+@pytest.mark.slow
 def test_pip_install_in_a_bare_venv_gives_a_working_cli(tmp_path):
     """`pip install .` outside make, in a new venv: the dependencies come with it and the CLI runs."""
     import subprocess
