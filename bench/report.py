@@ -21,6 +21,7 @@ MEANING = {             # one line per figure: what it measures (the unit is in 
     "gliderflight_rtf_glide_4h": "the peer: gliderflight's 2-DOF DynamicGliderModel.solve on 4 h of yos",
     "ratio_engine_glide_vs_gliderflight": "engine against the peer, same run",
     "target_engine_rtf": "the target real-time factor of the engine",
+    "target_actuator_step_us": "the target cost of one actuator step() (the engine calls it every substep)",
     "graph_rtf_multi_process": "the mooring through the ROS graph, a process per node, recorded (best run)",
     "graph_rtf_single_process": "the same, all nodes in one process and one executor",
     "graph_rtf_multi_process_no_recorder": "one process per node, without the recorder",
@@ -52,12 +53,17 @@ def _value(v) -> str:
     return f"`{v}`"
 
 
-def render(data: dict, source: str = "bench/results/latest.json") -> str:
-    """Markdown for every part of a bench file: when, on what and under what load, then its figures."""
+def render(data: dict, source: str = "bench/results/latest.json", registered: tuple = ()) -> str:
+    """Markdown for every part of a bench file: when, on what and under what load, then its figures.
+    Registered parts that the file lacks are named, so a page never passes a part off as measured."""
     parts = data.get("parts")
     if not isinstance(parts, dict) or not parts:
         raise ValueError(f"{source}: field 'parts' is missing or empty")
     out = []
+    missing = [name for name in registered if name not in parts]
+    if missing:
+        out += [f"Not measured in `{source}`: {', '.join(missing)} (`bench/run_bench.py --parts "
+                f"{','.join(missing)}` measures them and adds them to the file).", ""]
     for name, part in parts.items():
         for field in ("date", "machine", "wall_s", "figures"):
             if field not in part:
@@ -84,13 +90,21 @@ def load(path: Path = RESULTS) -> dict:
         raise ValueError(f"{path}: not JSON ({exc})") from None
 
 
+def registered_parts() -> tuple:
+    """The part names of bench/run_bench.py's registry."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import run_bench
+    return tuple(run_bench.PARTS)
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
     """mkdocs hook: the performance page's marker becomes the rendered bench file."""
     if BENCH_MARKER not in markdown:
         return markdown
-    return markdown.replace(BENCH_MARKER, render(load(RESULTS), str(RESULTS.relative_to(RESULTS.parents[2]))))
+    source = str(RESULTS.relative_to(RESULTS.parents[2]))
+    return markdown.replace(BENCH_MARKER, render(load(RESULTS), source, registered_parts()))
 
 
 if __name__ == "__main__":
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else RESULTS
-    print(render(load(path), str(path)))
+    print(render(load(path), str(path), registered_parts()))

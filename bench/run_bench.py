@@ -10,6 +10,7 @@ their entries there, the other parts keep theirs, each with its own date, machin
 docs/performance.md is rendered from that file (bench/report.py).
 
 Parts:
+- actuators: microseconds per emulator step of every shipped vehicle's actuators;
 - engine: real-time factors (simulated s / wall s, best of 3) of the scenario runner, recording the
   measured-data table, against gliderflight's 2-DOF DynamicGliderModel.solve over 4 h of Slocum yos;
 - graph: the virtual mooring through the ROS 2 graph (processes started, run to the end of the
@@ -111,6 +112,23 @@ def graph_part() -> dict:
     }
 
 
+def actuators_part(calls: int = 20000) -> dict:
+    """Microseconds per emulator step() of every actuator of the shipped vehicles, moving toward a far
+    command (best of 3): the engine calls it every substep, so it must stay a few microseconds."""
+    import timeit
+
+    from glider_sim.actuators import build_actuators
+    from glider_sim.vehicle import load_vehicle
+    out = {}
+    for vehicle in ("tsukuyomi", "slocum_zhou"):
+        for name, act in build_actuators(load_vehicle(config_path(f"vehicles/{vehicle}.yaml"))).items():
+            act.command(getattr(act, "lo", getattr(act, "min_deg", -20.0)))   # a far command: it moves
+            best = min(timeit.repeat(lambda: act.step(1e-4, 100.0, 1e6), number=calls, repeat=3))
+            out[f"actuator_step_us_{vehicle}_{name}"] = round(best / calls * 1e6, 2)
+    out["target_actuator_step_us"] = 20.0
+    return out
+
+
 def gap_part() -> dict:
     from gap_bench import measure_gap  # the model-gap workflow on 4 h and 24 h datasets
     return measure_gap()
@@ -128,6 +146,7 @@ def forecast_part() -> dict:
 
 PARTS = {               # name -> function returning a dict of figures; run in this order
     "engine": engine_part,
+    "actuators": actuators_part,
     "graph": graph_part,
     "gap": gap_part,
     "startup": startup_part,
@@ -185,14 +204,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fresh", action="store_true", help="start from an empty file instead of updating it")
     args = ap.parse_args(argv)
     names = parse_parts(args.parts)
-    data = {"parts": {}} if args.fresh else load_results(args.out)
-    start = time.perf_counter()
+    if not args.fresh:
+        load_results(args.out)                                    # a broken file stops the run at once
+    measured, start = {}, time.perf_counter()
     for i, name in enumerate(names, 1):
         progress(f"{i}/{len(names)} {name}: started")
-        data["parts"][name] = run_part(name)
-        progress(f"{i}/{len(names)} {name}: done in {data['parts'][name]['wall_s']:.0f} s")
-        args.out.parent.mkdir(parents=True, exist_ok=True)
+        measured[name] = run_part(name)
+        progress(f"{i}/{len(names)} {name}: done in {measured[name]['wall_s']:.0f} s")
+        # re-read before each write, so that another run's parts written meanwhile are kept
+        data = {"parts": {}} if args.fresh else load_results(args.out)
+        data["parts"].update(measured)
         data["parts"] = {k: data["parts"][k] for k in [*PARTS, *data["parts"]] if k in data["parts"]}
+        args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(data, indent=2) + "\n")      # after each part: a partial result
     progress(f"all {len(names)} part(s) in {time.perf_counter() - start:.0f} s; wrote {args.out}")
     print(json.dumps(data, indent=2))

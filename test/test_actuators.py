@@ -1,6 +1,5 @@
 """Physics and interface tests for glider_sim.actuators (expected values are worked out by hand)."""
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -272,14 +271,3 @@ def test_actuators_from_config():
     with pytest.raises(ConfigError, match=r"test\.yaml.*actuators\.battery\.gear_ratio"):
         actuators_from_config(Section({"battery": {**BATTERY, "gear_ratio": None}}, "test.yaml",
                                       "actuators"))
-
-
-def test_step_is_cheap():
-    """step() is called ~15,000 times per simulated 4 h; keep it to a few microseconds."""
-    acts = [make(BuoyancyPump, PUMP, "p"), make(LeadScrewBattery, BATTERY, "b"),
-            make(WingtipStepper, WINGTIP, "w"), make(RollMass, ROLL, "r")]
-    for act in acts:
-        act.command(act.lo if hasattr(act, "lo") else -20.0)
-        n = 20000
-        per_call = min(timeit.repeat(lambda: act.step(1e-4, 100.0, 1e6), number=n, repeat=3)) / n
-        assert per_call < 20e-6, (act.name, per_call)

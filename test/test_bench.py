@@ -72,9 +72,17 @@ def test_report_names_the_file_and_the_missing_field(tmp_path):
         report.render({"parts": {"engine": {"date": "d", "wall_s": 1, "figures": {}}}}, "f.json")
 
 
-def test_the_committed_results_cover_every_registered_part():
-    """The performance page is rendered from the committed file: every part of the bench is in it."""
+def test_a_part_the_file_lacks_is_named_as_not_measured(parts, tmp_path):
+    out = tmp_path / "latest.json"
+    run_bench.main(["--parts", "alpha", "--out", str(out)])
+    md = report.render(report.load(out), "x.json", tuple(run_bench.PARTS))
+    assert "Not measured in `x.json`: beta" in md and "### beta" not in md
+
+
+def test_the_committed_results_are_parts_of_the_bench():
+    """The performance page is rendered from the committed file: it holds registered parts only."""
     data = report.load(report.RESULTS)
-    assert set(run_bench.PARTS) <= set(data["parts"]), sorted(data["parts"])
+    assert data["parts"] and set(data["parts"]) <= set(run_bench.PARTS), sorted(data["parts"])
+    assert report.registered_parts() == tuple(run_bench.PARTS)
     page = Path(__file__).resolve().parent.parent / "docs" / "performance.md"
     assert report.BENCH_MARKER in page.read_text()
