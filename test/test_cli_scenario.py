@@ -85,6 +85,7 @@ end: {{after_s: 120}}
     assert sum(speeds) / len(speeds) == pytest.approx(0.547, rel=0.05)   # steady Zhou glide in mid-water
 
 
+@pytest.mark.slow
 def test_virtual_mooring_scenario_runs_every_phase_in_order():
     scenario = load_scenario(ROOT / "config/scenarios/virtual_mooring_24h.yaml")
     runner = ScenarioRunner(scenario).run()

@@ -120,6 +120,7 @@ def test_error_size_from_the_last_dives(tmp_path):
 
 
 # ---- ellipses ------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_hotelling_ellipse_covers_95_percent_of_new_draws_and_chi2_does_not():
     """For n = 10 Gaussian members, the T² prediction region holds a new draw 95 % of the time; the
     plug-in χ² ellipse only ~85 % (P(F(2, 8) <= 5.99·10·8/(2·9·11)) = 0.85)."""
@@ -205,6 +206,7 @@ def test_geojson_follows_rfc7946_and_the_ellipse_holds_its_mean():
 
 
 # ---- members on the engine -------------------------------------------------------------------------
+@pytest.mark.slow
 def test_members_differ_by_their_current_error_and_a_failed_member_says_why(tmp_path):
     mission = shallow_mission(tmp_path)
     setup = setup_paths(
@@ -317,6 +319,7 @@ def test_forecast_on_the_default_mission_with_the_shipped_sample_on_a_local_clus
     assert (out / "plan_view.png").stat().st_size > 10000
 
 
+@pytest.mark.slow
 def test_bad_input_stops_the_forecast_before_any_member_runs(tmp_path):
     proc = subprocess.run(
         forecast_cmd(

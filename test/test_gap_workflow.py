@@ -184,6 +184,7 @@ def test_hindcast_command_writes_the_table(tmp_path, mission_csv):
     assert np.sqrt(np.mean((depth - d_meas) ** 2)) < 3.0      # re-initialised every window: no drift
 
 
+@pytest.mark.slow
 def test_gap_command_json_and_files(tmp_path, mission_csv, capsys):
     out = tmp_path / "gap"
     assert gap_main(["gap", "--measured", str(mission_csv), "--vehicle", str(ZHOU), "--out", str(out),
@@ -204,6 +205,7 @@ def test_gap_command_json_and_files(tmp_path, mission_csv, capsys):
     assert "battery_position_bias" in text and "![hindcast.png](hindcast.png)" in text
 
 
+@pytest.mark.slow
 def test_csv_with_a_subset_of_columns_nans_and_gaps(tmp_path, zhou):
     rows, meta = generate(MISSION, zhou, {}, seed=4)
     keep = ("time_s", "depth_m", "pitch_deg", "pump_cc", "battery_mm", "wingtip_deg")
@@ -239,6 +241,7 @@ def test_pump_bias_and_mass_error_are_reported_ambiguous_on_tsukuyomi(tmp_path, 
     assert "ambiguous" in r["verdict"] and r["gap_shrink_per_channel"]["depth"] > 0.8
 
 
+@pytest.mark.slow
 def test_bag_is_loaded_without_rclpy(tmp_path, zhou):
     ser = pytest.importorskip("rclpy.serialization")
     from glider_msgs_py import convert
@@ -296,6 +299,7 @@ def test_longitudinal_model_matches_the_steady_solver(zhou):
         assert speed[0] == pytest.approx(s.speed_mps, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_without_battery_the_longitudinal_model_runs_and_is_honest_about_buoyancy(tmp_path, zhou):
     """No battery column: the hindcast drives the steady longitudinal model with the measured pitch.
     Without the pitch channel a pump bias, a mass error and a pitch-sensor bias all just shift the

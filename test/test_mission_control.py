@@ -47,6 +47,7 @@ def default_run():
 
 
 # ---- the default mission ------------------------------------------------------------------
+@pytest.mark.slow
 def test_default_mission_goes_through_every_state_in_order(default_run):
     assert states(default_run) == ["PRE_DIVE"] + CYCLE * 2 + ["COMPLETE"]
     ctl = default_run.controller
@@ -60,6 +61,7 @@ def test_default_mission_goes_through_every_state_in_order(default_run):
     assert all(s["inside"] for s in ctl.surfacings)
 
 
+@pytest.mark.slow
 def test_braked_landing_is_softer_than_an_unbraked_one(default_run, tmp_path):
     def no_brake(d):
         d["mission"]["cycles"] = 1
@@ -73,6 +75,7 @@ def test_braked_landing_is_softer_than_an_unbraked_one(default_run, tmp_path):
     assert all(0.0 < v < 0.2 * hard for v in default_run.touchdown_speeds)
 
 
+@pytest.mark.slow
 def test_energy_is_accounted_per_phase_and_sleep_is_frugal(default_run):
     energy = default_run.controller.energy_j
     assert set(CYCLE) | {"PRE_DIVE"} <= set(energy)
@@ -274,6 +277,7 @@ def test_changes_apply_between_cycles_and_pause_holds_at_the_surface(tmp_path):
     assert paused.controller.abort() == (False, "nothing to abort (EMERGENCY_ASCENT)")
 
 
+@pytest.mark.slow
 def test_a_watch_circle_moved_before_the_dive_is_where_the_vehicle_goes():
     """The circle's centre changed 2.2 km north (as `ros2 param set` or a fleet's per-glider
     parameter does): the dead reckoning is re-expressed about the new centre, so the vehicle heads
