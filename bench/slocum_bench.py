@@ -3,7 +3,7 @@ yos in 42 m of water, 4 s control cycle, the dbd-named table recorded), best of 
 alone on the same vehicle and steps (a depth-switched yo, no layered control) measured in the same run.
 Goal: slocum_mission_rtf >= 20,000. With --forecast also the wall time of a 50-member 12 h forecast.
 
-    .venv/bin/python bench/slocum_bench.py [--data /work/shared/data/slocum/comet2019] [--forecast]
+    .venv/bin/python bench/slocum_bench.py [--data DIR/comet2019] [--forecast]
 """
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import argparse
 import json
 import time
 from pathlib import Path
+
+from gap_bench import _shared
 
 from glider_control.slocum.reader import read_mission
 from glider_control.slocum.run import SlocumRun, Start, environment
@@ -21,8 +23,9 @@ START = Start(t0=1566395646.0, lat=54.3161, lon=7.4098, current=(-0.11, 0.16), w
               water_depth_m=42.0)
 
 
-def slocum_mission_rtf(data: str = "/work/shared/data/slocum/comet2019", hours: float = 12.0,
+def slocum_mission_rtf(data: str | None = None, hours: float = 12.0,
                        repeats: int = 3) -> dict:
+    data = data or str(_shared() / "data" / "slocum" / "comet2019")
     mission = read_mission(Path(data) / "nsb3" / "missions" / "nsb3.mi")
     vehicle = load_vehicle(config_path("vehicles/slocum_g2_shallow.yaml"))
     SlocumRun(mission, vehicle, START).run(0.2)                 # warm-up: numba compile / cache load
@@ -55,11 +58,12 @@ def engine_alone_rtf(vehicle, hours: float, step_s: float, repeats: int = 3) -> 
     return hours * 3600.0 / best
 
 
-def slocum_forecast_seconds(data: str = "/work/shared/data/slocum/comet2019", members: int = 50,
+def slocum_forecast_seconds(data: str | None = None, members: int = 50,
                             hours: float = 12.0, workers: int | None = None) -> dict:
     """Wall time of `glider-sim forecast --slocum` from comet's last surfacing in 222-02-154: `members`
     members of `hours` on a Dask LocalCluster (start-up included)."""
     from glider_control.slocum.forecast import Spec, run_ensemble, start_from_dbd
+    data = data or str(_shared() / "data" / "slocum" / "comet2019")
     mi = str(Path(data) / "nsb3" / "missions" / "nsb3.mi")
     start = start_from_dbd(mi, str(Path(data) / "dbd" / "comet-2019-222-02-154.[de]bd"))
     spec = Spec(mi, str(config_path("vehicles/slocum_g2_shallow.yaml")), start, hours)
@@ -70,7 +74,7 @@ def slocum_forecast_seconds(data: str = "/work/shared/data/slocum/comet2019", me
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser()
-    p.add_argument("--data", default="/work/shared/data/slocum/comet2019")
+    p.add_argument("--data", default=None, help="the comet2019 folder (default: ../shared beside the repo)")
     p.add_argument("--forecast", action="store_true", help="also time the 50-member 12 h forecast")
     a = p.parse_args()
     out = slocum_mission_rtf(a.data)

@@ -120,6 +120,7 @@ def test_error_size_from_the_last_dives(tmp_path):
 
 
 # ---- ellipses ------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_hotelling_ellipse_covers_95_percent_of_new_draws_and_chi2_does_not():
     """For n = 10 Gaussian members, the T² prediction region holds a new draw 95 % of the time; the
     plug-in χ² ellipse only ~85 % (P(F(2, 8) <= 5.99·10·8/(2·9·11)) = 0.85)."""
@@ -205,6 +206,7 @@ def test_geojson_follows_rfc7946_and_the_ellipse_holds_its_mean():
 
 
 # ---- members on the engine -------------------------------------------------------------------------
+@pytest.mark.slow
 def test_members_differ_by_their_current_error_and_a_failed_member_says_why(tmp_path):
     mission = shallow_mission(tmp_path)
     setup = setup_paths(
@@ -238,8 +240,9 @@ def test_members_differ_by_their_current_error_and_a_failed_member_says_why(tmp_
     assert heavy["params"]["effects.net_mass_error.g"] == pytest.approx(3000.0, abs=5.0)
 
 
+@pytest.mark.slow
 def test_truth_check_small(tmp_path):
-    """The 40-seed study is docs/forecast/coverage_study.py (README). Here, 3 seeds of 8 members on a
+    """The 40-seed study is docs/forecast/coverage_study.py (docs/forecast.md). Here 3 seeds of 8 members on a
     one-cycle mission: every truth lies inside its ensemble's 99 % ellipse."""
     from glider_sim.forecast.ensemble import dask_client
 
@@ -248,7 +251,7 @@ def test_truth_check_small(tmp_path):
     )
     with dask_client(workers=2) as client:
         rows = truth_check(template, [1, 2, 3], 8, client, start_window_h=24.0, progress=False, level=0.99)
-    # a member may capsize at lift-off in this 500 m variant's 0.25 m/s bottom current (README, Limits)
+    # a member may capsize at lift-off in this 500 m variant's 0.25 m/s bottom current (docs/forecast.md)
     assert len(rows) == 3 and all(r["d2"] is not None and r["reached"] >= 6 for r in rows)
     assert coverage(rows, "hotelling") == (1.0, 3)
 
@@ -273,6 +276,7 @@ def run_env() -> dict:
     return env
 
 
+@pytest.mark.slow
 def test_forecast_on_the_default_mission_with_the_shipped_sample_on_a_local_cluster(tmp_path):
     out = tmp_path / "fc"
     proc = subprocess.run(
@@ -315,6 +319,7 @@ def test_forecast_on_the_default_mission_with_the_shipped_sample_on_a_local_clus
     assert (out / "plan_view.png").stat().st_size > 10000
 
 
+@pytest.mark.slow
 def test_bad_input_stops_the_forecast_before_any_member_runs(tmp_path):
     proc = subprocess.run(
         forecast_cmd(
@@ -359,6 +364,7 @@ def stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_forecast_on_a_dask_scheduler_and_worker_on_localhost(tmp_path):
     dask = Path(sys.executable).parent / "dask"
     port = free_port()

@@ -11,12 +11,9 @@ import pytest
 from glider_sim.cli import main as gap_main
 from glider_sim.gap.data import load_measured
 
-# the shared data sits beside the repository; a clone elsewhere finds it through GLIDER_SIM_SHARED
-# or at the machine's /work/shared
-_CANDIDATES = [Path(os.environ["GLIDER_SIM_SHARED"])] if "GLIDER_SIM_SHARED" in os.environ else []
-_CANDIDATES += [Path(__file__).resolve().parent.parent.parent / "shared", Path("/work/shared")]
-SLOCUM = next((c / "data" / "slocum" for c in _CANDIDATES if (c / "data" / "slocum").is_dir()),
-              _CANDIDATES[-1] / "data" / "slocum")
+# the shared data sits beside the repository (../shared); GLIDER_SIM_SHARED names another place
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+SLOCUM = SHARED / "data" / "slocum"
 AMADEUS = SLOCUM / "amadeus-2014-204-05-000.dbd"
 ZHOU = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "slocum_zhou.yaml"
 pytestmark = pytest.mark.skipif(not AMADEUS.exists(), reason="shared Slocum data not present")
@@ -60,6 +57,7 @@ SEBASTIAN = SLOCUM / "sebastian-2014-204-05-000.dbd"
 G2 = ZHOU.with_name("slocum_g2_shallow.yaml")
 
 
+@pytest.mark.slow
 def test_another_g2_with_its_trim_prior_widened_calibrates_the_trim(tmp_path, capsys):
     """The G2 file is comet's glider; sebastian (2014) is another G2 whose trim it does not tell. With a
     1 mm battery-neutral prior the search named a −20° pitch sensor bias; with `--prior

@@ -124,6 +124,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
                               if not m.has(ACTUATOR_COLUMNS[a])],
         "locate_before": locate(ctx, res_input, run_input), "locate_after": locate(ctx, res_after, run_after),
         "segments": seg.count(), "search_log": found.log,
+        "observer_phases": sorted({str(p) for p in ctx.seg.phase[ctx.yaw_gain > 0]}),  # turn-rate observer on
         "model_evaluations": ctx.evaluations, "simulated_s": ctx.seconds_simulated,
         "seconds": time.perf_counter() - t_start,
         "cost": ctx.cost.summary(time.perf_counter() - t_start),
