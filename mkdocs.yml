@@ -53,8 +53,13 @@ nav:
   - Vehicles and effects: vehicles.md
   - The engine: engine.md
   - Mission controllers: mission.md
+  - Slocum mission files: slocum_missions.md
   - The ROS 2 graph: ros_graph.md
-  - Model-gap workflow: gap.md
+  - Model-gap workflow:
+      - The workflow: gap.md
+      - A new deployment: deployment_calibration.md
+      - Flight products: flight_model.md
+      - Bounded cost: gap_cost.md
   - Forecasts: forecast.md
   - Extending: extending.md
   - Performance: performance.md
