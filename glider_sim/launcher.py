@@ -161,15 +161,19 @@ def load_fleet(fleet_file: str | Path) -> tuple[Path, list[dict]]:
     return params, vehicles
 
 
-def graph_nodes(vehicles: list[dict], record: bool = True) -> list[tuple[str, str, str]]:
+def graph_nodes(vehicles: list[dict], record: bool = True) -> list[tuple[str, str, str | None]]:
     """The processes of a multi-process graph, in start order: (process name, executable, namespace).
-    Shared by `launch` and launch/glider_graph.launch.py."""
+    The namespace is relative, as a launch file gives it: None keeps the node's default (/glider:
+    the one vehicle), '' is the root (the recorder; dynamics_node of a fleet), 'glider1' a fleet's
+    vehicle. Shared by `launch` and launch/glider_graph.launch.py."""
     out = [("recorder_node", "recorder_node", "")] if record else []
     for v in vehicles:
-        prefix = v["namespace"].strip("/") + "/" if v["namespace"] else ""
-        out += [(f"{prefix}{a}_node", f"{a}_node", v["namespace"]) for a in v["actuators"]]
-        out.append((prefix + v["controller"], v["controller"], v["namespace"]))
-    return out + [("dynamics_node", "dynamics_node", "")]
+        namespace = v["namespace"].strip("/") or None
+        prefix = namespace + "/" if namespace else ""
+        out += [(f"{prefix}{a}_node", f"{a}_node", namespace) for a in v["actuators"]]
+        out.append((prefix + v["controller"], v["controller"], namespace))
+    fleet = any(v["namespace"] for v in vehicles)
+    return out + [("dynamics_node", "dynamics_node", "" if fleet else None)]
 
 
 def launch(params_file: str | Path | None, out_dir: str | Path, single_process: bool = False,
@@ -208,7 +212,7 @@ def launch(params_file: str | Path | None, out_dir: str | Path, single_process: 
         else:
             controller_names = {v["controller"] for v in vehicles}
             for name, exe, namespace in graph_nodes(vehicles, record):
-                remap = ["-r", f"__ns:={namespace}"] if namespace else []
+                remap = ["-r", f"__ns:=/{namespace}"] if namespace is not None else []
                 actuator = exe.removesuffix("_node")
                 if actuator in ACTUATOR_TYPES:
                     cmd = _node("glider_sim.nodes.actuator_node", params_file, {}, actuator, remap=remap)
@@ -252,7 +256,7 @@ def resolved_params(params_file: Path, vehicles: list[dict], record: bool, fleet
                                                                   **v["parameters"]}}
     else:
         common["scenario"] = str(vehicles[0]["scenario"])
-    dynamics = params.setdefault("dynamics_node", {}).setdefault("ros__parameters", {})
+    dynamics = params.setdefault("/**/dynamics_node", {}).setdefault("ros__parameters", {})
     dynamics["actuator_wait_s"] = 0.0                 # the actuator nodes are started here: wait for them
     if not record:
         dynamics["wait_for_recorder"] = False

@@ -25,12 +25,15 @@ from pathlib import Path
 from glider_msgs_py import names
 from glider_msgs_py.bag import qos_list, read_bag, read_metadata, stamp_ns
 
-# History depth of the graph's publishers and of the recorder's subscriptions. Reliable keep-last
-# only repairs losses within the history; flow control keeps /clock at most RECORDER_WINDOW_TICKS
-# ahead of what the recorder has written, well inside it (each publisher sends a message or two a
-# tick), so the recorder never falls out of the history however slow it is.
-RECORD_DEPTH = 10_000
+# History depth of the graph's per-tick publishers and of the recorder's subscriptions. Reliable
+# keep-last only repairs losses within the history; flow control keeps /clock at most
+# RECORDER_WINDOW_TICKS ahead of what the recorder has written, inside it: a publisher sends at most
+# MESSAGES_PER_TICK messages a tick (dynamics_node's report of the five actuators it may run), so the
+# recorder never falls out of the history however slow it is.
+RECORD_DEPTH = 2_000
+MESSAGES_PER_TICK = 8
 RECORDER_WINDOW_TICKS = 200
+MAX_WINDOW_TICKS = RECORD_DEPTH // MESSAGES_PER_TICK
 ACK_TIMEOUT_S = 30.0          # at exit, how long a node waits for its readers to take what it sent
 EPS_S = 1e-6
 REPORT_EVERY_S = 5.0          # wall time between "still waiting for ..." messages
@@ -43,9 +46,11 @@ def node_of(actuator: str) -> str:
 
 
 def run_hint(actuator: str) -> str:
-    """How to start an actuator's node: `ros2 run glider_sim pump_node [--ros-args -r __ns:=/glider1]`."""
+    """How to start an actuator's node: `ros2 run glider_sim pump_node [--ros-args -r __ns:=/glider1]`
+    (no remap in the nodes' default namespace, /glider)."""
     namespace, _, name = actuator.rpartition("/")
-    remap = f" --ros-args -r __ns:=/{namespace.strip('/')}" if namespace else ""
+    namespace = "/" + namespace.strip("/")
+    remap = f" --ros-args -r __ns:={namespace}" if namespace not in ("/", names.NAMESPACE) else ""
     return f"`ros2 run glider_sim {name}_node{remap}`"
 
 
@@ -336,10 +341,10 @@ def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
     many ticks from 0 to its last acknowledged tick it lacks or holds too often (more than
     `actuators` joint states on its actuators topic), and the first such tick [s]. {} for a complete
     bag. Reads the raw CDR stamps: no rclpy, quick on long bags."""
-    stamped = [names.in_namespace(t, namespace) for t in PER_TICK_STAMPED]
-    unstamped = [names.in_namespace(t, namespace) for t in PER_TICK_UNSTAMPED]
-    ack = names.in_namespace(names.TICK_ACK, namespace)
-    joints = names.in_namespace(names.ACTUATORS, namespace)
+    stamped = [names.full_name(t, namespace) for t in PER_TICK_STAMPED]
+    unstamped = [names.full_name(t, namespace) for t in PER_TICK_UNSTAMPED]
+    ack = names.full_name(names.TICK_ACK, namespace)
+    joints = names.full_name(names.ACTUATORS, namespace)
     seen = {topic: Counter() for topic in stamped + unstamped}
     for topic, _type, log_ns, data in read_bag(bag):
         if topic in seen:
@@ -363,8 +368,8 @@ def lockstep_gaps(bag: str | Path, actuators: int, dt_s: float = 1.0,
 def volatile_writers(bag: str | Path) -> dict[str, list[str]]:
     """Topics of a recorded bag with a writer that offered volatile durability (or with no offered
     QoS recorded, listed with []): what such a writer sent before the recorder's reader matched it
-    is lost (the recorder subscribes once a writer offers a topic). {} when every writer keeps its
-    history for a late reader (names.recorded_qos)."""
+    is lost, so only names.VOLATILE_TOPICS, which the graph starts on once the recorder has matched
+    them (names.RECORDER_MATCHED), should be listed."""
     out = {}
     for entry in read_metadata(bag)["topics_with_message_count"]:
         meta = entry["topic_metadata"]

@@ -3,7 +3,13 @@
 
   ros2 launch glider_sim glider_graph.launch.py out:=BAG                      # actuator schedule
   ros2 launch glider_sim glider_graph.launch.py mission:=true out:=BAG        # virtual-mooring mission
+  ros2 launch glider_sim glider_graph.launch.py mission:=true namespace:=glider2 out:=BAG
   ros2 launch glider_sim glider_graph.launch.py fleet:=fleets/two_moorings.yaml out:=BAG
+
+One glider runs in `namespace` (default glider: /glider/...); a fleet's gliders each in a namespace
+of their name, under the root. Included under a PushRosNamespace, everything moves below it.
+Only the documented API of launch and launch_ros is used (DeclareLaunchArgument,
+LaunchConfiguration, OpaqueFunction, GroupAction; Node, PushRosNamespace).
 
 pip installs have no `launch` package; there `glider-sim launch --config <params.yaml>` (or
 `--fleet <fleet.yaml>`) does the same.
@@ -11,14 +17,24 @@ pip installs have no `launch` package; there `glider-sim launch --config <params
 import tempfile
 from pathlib import Path
 
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, GroupAction, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+from launch_ros.actions import Node, PushRosNamespace
 
 from launch import LaunchDescription
 
+ARGUMENTS = (
+    ("mission", "false", "true: run mission_node on the virtual-mooring mission"),
+    ("scenario", "", "scenario or mission YAML (default: the virtual mooring)"),
+    ("fleet", "", "fleet YAML: one namespace per glider, one /clock, one recorder"),
+    ("namespace", "glider", "the namespace of the one glider (not used with fleet)"),
+    ("out", "glider_bag", "bag directory the recorder creates"),
+)
+
 
 def nodes(context):
+    """The graph's nodes, from the launch arguments, each in a GroupAction that pushes its namespace
+    (relative: below any namespace the launch file is included under)."""
     from glider_sim.launcher import graph_nodes, load_fleet, resolved_params, vehicle_plan
     from glider_sim.resources import config_path, find_scenario
     fleet = LaunchConfiguration("fleet").perform(context)
@@ -35,17 +51,17 @@ def nodes(context):
     out = LaunchConfiguration("out").perform(context)
     result = []
     for _name, exe, namespace in graph_nodes(vehicles):
+        # None: the one glider's nodes, in the `namespace` argument; '' the root; else a fleet's glider
+        push = LaunchConfiguration("namespace") if namespace is None else namespace
         parameters = [str(resolved)] + ([{"output": out}] if exe == "recorder_node" else [])
-        result.append(Node(package="glider_sim", executable=exe, namespace=namespace or None,
-                           parameters=parameters, output="screen"))
+        result.append(GroupAction([PushRosNamespace(push), Node(
+            package="glider_sim", executable=exe, parameters=parameters, output="screen")]))
     return result
 
 
 def generate_launch_description():
     return LaunchDescription([
-        DeclareLaunchArgument("mission", default_value="false", description="run mission_node"),
-        DeclareLaunchArgument("scenario", default_value="", description="scenario or mission YAML"),
-        DeclareLaunchArgument("fleet", default_value="", description="fleet YAML (one namespace per glider)"),
-        DeclareLaunchArgument("out", default_value="glider_bag"),
+        *(DeclareLaunchArgument(name, default_value=default, description=text)
+          for name, default, text in ARGUMENTS),
         OpaqueFunction(function=nodes),
     ])

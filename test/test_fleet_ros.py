@@ -73,12 +73,16 @@ def test_each_glider_finishes_its_mission_and_every_topic_belongs_to_a_glider(fl
 
 
 def test_the_fleet_bag_is_complete_for_each_glider(fleet_bag):
-    """Every tick of each glider once, and every writer (the mission nodes' acks and commands too)
-    keeps its history for a recorder that matched it late."""
+    """Every tick of each glider once; only /clock and the sensors have volatile writers, every
+    other writer (the mission nodes' acks and commands too) keeps its history for a reader that
+    matched it late."""
+    from glider_msgs_py import names
     from glider_sim.lockstep import lockstep_gaps, volatile_writers
     for name in CIRCLES:
         assert lockstep_gaps(fleet_bag, actuators=3, namespace=f"/{name}") == {}, name
-    assert volatile_writers(fleet_bag) == {}
+    volatile = set(volatile_writers(fleet_bag))
+    assert {"/clock", "/glider1/odom", "/glider2/status"} <= volatile
+    assert volatile <= {names.full_name(t, f"/{name}") for t in names.VOLATILE_TOPICS for name in CIRCLES}
 
 
 def test_a_bad_fleet_file_names_the_field(tmp_path):

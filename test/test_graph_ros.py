@@ -33,15 +33,17 @@ def params_file(tmp_path, scenario=YO, extra: str = "") -> Path:
 
 
 class RosClient:
-    """A test-side rclpy context on its own domain, spun by hand."""
+    """A test-side rclpy context on its own domain, spun by hand. Its node is in the vehicle's
+    namespace (/glider by default), so the relative names of glider_msgs_py.names resolve as the
+    graph's nodes resolve them."""
 
-    def __init__(self, domain: int):
+    def __init__(self, domain: int, namespace: str = "/glider"):
         import rclpy
         from rclpy.experimental import EventsExecutor
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("test_client", context=self.ctx)
+        self.node = rclpy.create_node("test_client", namespace=namespace, context=self.ctx)
         self.executor = EventsExecutor(context=self.ctx)
         self.executor.add_node(self.node)
 
@@ -324,16 +326,19 @@ def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
     assert lockstep_gaps(multi_process_bag, actuators=actuator_nodes()) == {}
 
 
-def test_every_writer_the_recorder_may_match_late_keeps_its_history(multi_process_bag):
-    """Every writer of the graph's recorded topics is transient local (names.recorded_qos), as the
-    bag's offered QoS shows: the recorder subscribes once a writer offers a topic, and its reader may
-    match after the writer has sent. The controllers' acks and commands were volatile, and a CI run
-    lost the ack of t = 0 (2026-12-19)."""
+def test_only_clock_and_the_sensors_have_volatile_writers(multi_process_bag):
+    """As the bag's offered QoS shows: /clock and the sensors are volatile (a late subscriber gets the
+    current message), every other writer is transient local (names.recorded_qos, latched_qos), so a
+    reader whose side of the match comes late still gets what it sent; the bag is complete either way
+    (test_multi_process_bag_holds_every_lockstep_message_once)."""
+    from glider_msgs_py import names
     from glider_msgs_py.bag import bag_topics
     from glider_sim.lockstep import volatile_writers
     topics = set(bag_topics(multi_process_bag))
     assert {"/clock", "/glider/tick_ack", "/glider/pump/cmd", "/glider/imu", "/glider/actuators"} <= topics
-    assert volatile_writers(multi_process_bag) == {}
+    volatile = {names.full_name(t) for t in names.VOLATILE_TOPICS} & topics
+    assert {"/clock", "/glider/odom", "/glider/imu", "/glider/depth", "/glider/status"} <= volatile
+    assert volatile_writers(multi_process_bag) == {t: ["volatile"] for t in volatile}
 
 
 def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
@@ -481,7 +486,7 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
         client.close()
     assert not failed_nodes(result), failed_nodes(result)
     from glider_msgs_py.bag import read_bag, stamp_ns
-    acks = [stamp_ns(d) for topic, _, _, d in read_bag(out) if topic == names.TICK_ACK]
+    acks = [stamp_ns(d) for topic, _, _, d in read_bag(out) if topic == names.full_name(names.TICK_ACK)]
     assert max(acks) > 1000e9                            # then it went on to the end of the yo
     assert lockstep_gaps(out, actuators=actuator_nodes()) == {}
     log = (tmp_path / "bag_logs/dynamics_node.log").read_text()

@@ -159,7 +159,7 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
                                         names.reliable_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
         abort = client.node.create_client(Trigger, names.SRV_ABORT)
-        set_params = client.node.create_client(SetParameters, "/mission_node/set_parameters")
+        set_params = client.node.create_client(SetParameters, "mission_node/set_parameters")
         assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready()
                            and set_params.service_is_ready())
 

@@ -25,11 +25,14 @@ from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64, Header  # noqa: E402
 
 from glider_msgs_py.bag import BagWriter, bag_topics, decode_bag, read_bag  # noqa: E402
-from glider_msgs_py.names import CLOCK, DEPTH, IMU, RECORDER_PROGRESS, latched_qos, recorded_qos, reliable_qos  # noqa: E402,E501
+from glider_msgs_py.names import CLOCK, RECORDER_PROGRESS, full_name, latched_qos, recorded_qos, reliable_qos  # noqa: E402,E501
+from glider_msgs_py.names import DEPTH as _DEPTH  # noqa: E402
+from glider_msgs_py.names import IMU as _IMU  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
+DEPTH, IMU = full_name(_DEPTH), full_name(_IMU)          # /glider/depth, /glider/imu
 NS = 1_000_000_000
 TICK_NS = 100_000_000                     # 0.1 s of sim time per tick
 

@@ -90,7 +90,8 @@ def _call(client, cli, request, timeout=30.0):
 def test_the_readme_command_lines_start_a_paused_mission_change_the_circle_and_record(terminal):
     """README "Running the nodes yourself": the installed params file from another folder, a paused
     mission (-p autostart:=false beats the file's autostart: true), a watch circle set on the command
-    line and changed with `ros2 param set`, a recorder; late subscribers see the state at once."""
+    line and changed with `ros2 param set`, a recorder; a late subscriber gets the current state at
+    once (latched, depth 1), and the bag holds every state."""
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rclpy.parameter import Parameter
     from std_srvs.srv import Trigger
@@ -106,8 +107,8 @@ def test_the_readme_command_lines_start_a_paused_mission_change_the_circle_and_r
     client = RosClient(81)
     try:
         start = client.node.create_client(Trigger, names.SRV_START)
-        get = client.node.create_client(GetParameters, "/mission_node/get_parameters")
-        set_ = client.node.create_client(SetParameters, "/mission_node/set_parameters")
+        get = client.node.create_client(GetParameters, "mission_node/get_parameters")
+        set_ = client.node.create_client(SetParameters, "mission_node/set_parameters")
         assert client.spin(90, until=lambda: start.service_is_ready() and set_.service_is_ready()), \
             terminal.log("mission_node")
         early = _latched_states(client)
@@ -122,9 +123,10 @@ def test_the_readme_command_lines_start_a_paused_mission_change_the_circle_and_r
         assert _call(client, start, Trigger.Request()).success
         assert client.spin(120, until=lambda: "DIVE" in early), \
             (early, terminal.log("mission_node")[-3000:], terminal.log("dynamics_node")[-3000:])
+        current = len(early) - 1
         late = _latched_states(client)                             # a late `ros2 topic echo`
-        assert client.spin(10, until=lambda: late and late[-1] == "DIVE"), late   # at once, newest last
-        assert late == ["IDLE", "PRE_DIVE", "DIVE"]
+        assert client.spin(10, until=lambda: late), early
+        assert late[0] in early[current:], (late, early)           # the current state, not the first
     finally:
         client.close()
         for node in ("dynamics_node", "mission_node", "pump_node", "battery_node", "roll_mass_node"):
@@ -187,9 +189,11 @@ def test_a_missing_scenario_names_the_folders_searched(terminal):
 def test_dynamics_node_waits_until_the_recorder_reads_clock_too(terminal):
     """With wait_for_recorder, t = 0 waits until the recorder subscribes to /clock as well as to the
     sensors: it times an unstamped message (depth) by the /clock sent before it. A recorder that
-    subscribed to depth first logged two depths at one tick (CI, 2026-12-19). Here a test node under the
-    recorder's reader name subscribes to every topic dynamics_node offers but /clock, then to /clock."""
-    from diagnostic_msgs.msg import DiagnosticArray
+    subscribed to depth first logged two depths at one tick. Here a test node under the recorder's
+    reader name subscribes to every topic dynamics_node offers but /clock, with the durability each
+    writer offers, and reports what its readers matched as recorder_node does (/recorder/matched);
+    then it subscribes to /clock too."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
@@ -198,11 +202,16 @@ def test_dynamics_node_waits_until_the_recorder_reads_clock_too(terminal):
     client = RosClient(91)
     reader = client.rclpy.create_node(names.RECORDER_READER, context=client.ctx)
     client.executor.add_node(reader)
+    matched = reader.create_publisher(DiagnosticArray, names.RECORDER_MATCHED, names.latched_qos())
     statuses = []
-    client.node.create_subscription(DiagnosticArray, names.STATUS, statuses.append, names.recorded_qos(100))
+    client.node.create_subscription(DiagnosticArray, names.STATUS, statuses.append, names.reliable_qos(100))
     terminal.run("dynamics_node", "--ros-args", "-p", "wait_for_recorder:=true",
                  "-p", "internal_actuators:=true")
     subscribed = {}
+
+    def report_matched() -> None:
+        values = [KeyValue(key=t, value=str(sub.get_publisher_count())) for t, sub in subscribed.items()]
+        matched.publish(DiagnosticArray(status=[DiagnosticStatus(values=values)]))
 
     def subscribe_all_but_clock() -> bool:
         for topic, types in reader.get_topic_names_and_types():
@@ -213,18 +222,21 @@ def test_dynamics_node_waits_until_the_recorder_reads_clock_too(terminal):
                 qos = names.reliable_qos(100)
                 if offered[0].reliability == ReliabilityPolicy.BEST_EFFORT:
                     qos.reliability = ReliabilityPolicy.BEST_EFFORT
-                qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+                if offered[0].durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                    qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
                 subscribed[topic] = reader.create_subscription(message_class(types[0]), topic,
                                                                lambda _m: None, qos)
-        return {names.STATUS, names.DEPTH, names.ACTUATORS} <= set(subscribed)
+        report_matched()
+        return {names.full_name(t) for t in (names.STATUS, names.DEPTH, names.ACTUATORS)} <= set(subscribed)
     try:
         assert client.spin(60, until=subscribe_all_but_clock), sorted(subscribed)
         # still subscribing to any topic offered late: only /clock is left out
         assert not client.spin(6, until=lambda: subscribe_all_but_clock() and statuses), \
             terminal.log("dynamics_node")
         assert "waiting for the recorder (wait_for_recorder is true)" in terminal.log("dynamics_node")
-        reader.create_subscription(Clock, names.CLOCK, lambda _m: None, names.recorded_qos(100))
-        assert client.spin(30, until=lambda: statuses), terminal.log("dynamics_node")
+        subscribed[names.CLOCK] = reader.create_subscription(Clock, names.CLOCK, lambda _m: None,
+                                                             names.reliable_qos(100))
+        assert client.spin(30, until=lambda: report_matched() or statuses), terminal.log("dynamics_node")
         assert statuses[0].header.stamp.sec == 0 == statuses[0].header.stamp.nanosec      # t = 0 first
     finally:
         client.executor.remove_node(reader)

@@ -3,7 +3,8 @@ topics.
 
 Each subscribes to its Float64 command topic and to /clock; on every clock tick it steps its emulator
 to the new time (using the latest depth and pressure) and publishes its JointState (position as the
-vehicle reports it, velocity, effort) on /glider/actuators and its power on /glider/power.
+vehicle reports it, velocity, effort) on `actuators` and its power on `power`, in its namespace
+(/glider unless `-r __ns:=...` moves it).
 Out-of-range commands are clamped with a warning; NaN/inf commands are rejected and the last good
 command is kept. The wingtip also publishes its true deflection as joint `wingtip_actual_deg`
 (open-loop step counting can differ from it).
@@ -24,19 +25,17 @@ from glider_sim.nodes.common import (
     RECORD_DEPTH,
     SIM_TIME,
     ActuatorReporter,
+    describe_sim_time,
     run_nodes,
     scenario_parameter,
-    vehicle_topic,
 )
 from glider_sim.nodes.readiness import publishers_matched
 
 
 class ActuatorNode(Node):
-    def topic(self, name: str) -> str:
-        return vehicle_topic(self, name)
-
-    def __init__(self, actuator: str, namespace: str = ""):
+    def __init__(self, actuator: str, namespace: str = names.NAMESPACE):
         super().__init__(f"{actuator}_node", namespace=namespace, parameter_overrides=SIM_TIME)
+        describe_sim_time(self)
         from glider_sim.actuators import build_actuators
         scenario = scenario_parameter(self)
         vehicle = scenario.vehicle
@@ -47,22 +46,21 @@ class ActuatorNode(Node):
         self.act.reset(scenario.initial.get("actuators", {}).get(actuator, self.act.position))
         self.name = actuator
         cmd_topic, _, unit = names.ACTUATOR_TOPICS[actuator]
-        cmd_topic = self.topic(cmd_topic)
         qos = names.reliable_qos()
         pub_qos = names.recorded_qos(RECORD_DEPTH)
-        self.joint_pub = self.create_publisher(JointState, self.topic(names.ACTUATORS), pub_qos)
-        self.power_pub = self.create_publisher(DiagnosticArray, self.topic(names.POWER), pub_qos)
+        self.joint_pub = self.create_publisher(JointState, names.ACTUATORS, pub_qos)
+        self.power_pub = self.create_publisher(DiagnosticArray, names.POWER, pub_qos)
         self.reporter = ActuatorReporter(actuator, self.act, self.joint_pub, self.power_pub)
-        self.create_subscription(Float64, cmd_topic, self._on_command, qos)
+        cmd = self.create_subscription(Float64, cmd_topic, self._on_command, qos)
         self.create_subscription(Clock, names.CLOCK, self._on_clock, qos)
         if actuator == "pump":                      # only the pump's rates depend on depth and pressure
-            self.create_subscription(Float64, self.topic(names.DEPTH), self._on_depth, qos)
-            self.create_subscription(FluidPressure, self.topic(names.PRESSURE), self._on_pressure, qos)
+            self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
+            self.create_subscription(FluidPressure, names.PRESSURE, self._on_pressure, qos)
         self.depth = 0.0
         self.pressure = 0.0
         self.t = None
         self.matched = False
-        self.get_logger().info(f"{actuator}: command {cmd_topic} [{unit}]")
+        self.get_logger().info(f"{actuator}: command {cmd.topic_name} [{unit}]")
 
     def _on_command(self, msg: Float64) -> None:
         try:

@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from glider_msgs_py.bag import message_class, read_bag
 from glider_msgs_py.names import CLOCK, reliable_qos
-from glider_sim.nodes.common import NodeConfigError, run_nodes
+from glider_sim.nodes.common import NodeConfigError, describe_sim_time, descriptor, run_nodes
 from glider_sim.nodes.recorder_node import number_parameter
 
 BATCH = 50                 # messages per tick before yielding / waiting for acknowledgements
@@ -39,13 +39,16 @@ TICK_S = 0.002
 class BagPlayer(Node):
     def __init__(self):
         super().__init__("bag_player")
-        self.declare_parameter("bag", "")
-        self.declare_parameter("publish_clock", True)
+        describe_sim_time(self)
+        self.declare_parameter("bag", "", descriptor("bag directory or .mcap file to play (required)", ""))
+        self.declare_parameter("publish_clock", True, descriptor(
+            "true: publish /clock with each recorded log time, unless the bag holds /clock", True))
         path = self.get_parameter("bag").value
         if not path:
             raise NodeConfigError("bag_player: parameter 'bag' (bag directory or .mcap) is required")
-        self.rate = number_parameter(self, "rate", 1.0)
-        self.wait_s = number_parameter(self, "wait_for_subscribers_s", 2.0)
+        self.rate = number_parameter(self, "rate", 1.0, "playback speed; 0: as fast as possible")
+        self.wait_s = number_parameter(self, "wait_for_subscribers_s", 2.0, "wall time [s] to wait for "
+                                       "a subscriber on every topic before playing")
         self.done = False
         self.published = 0
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import faulthandler
+import math
 import signal
 import sys
 import threading
@@ -9,6 +10,7 @@ import time
 from typing import Callable, Iterable
 
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
@@ -18,14 +20,9 @@ from rclpy.task import Future
 from glider_sim.lockstep import ACK_TIMEOUT_S, RECORD_DEPTH, RECORDER_WINDOW_TICKS  # noqa: F401
 
 SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                   float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 POWER_PERIOD_S = 10.0    # an actuator's power is published on change, else this often (sim time)
-
-
-def vehicle_topic(node, name: str) -> str:
-    """A vehicle topic or service (names.py's /glider/...) in the node's vehicle namespace: /glider
-    for a node in the root namespace, /glider1/... for one started with `-r __ns:=/glider1`."""
-    from glider_msgs_py import names
-    return names.in_namespace(name, node.get_namespace())
 
 
 def node_id(node) -> str:
@@ -52,14 +49,39 @@ def params_files(argv) -> str:
     return ", ".join(params_file_list(argv)) or "<command line>"
 
 
-def declare(node, name: str, default):
-    """Declare a parameter; a value of the wrong type in the params file becomes a clear error."""
+def descriptor(description: str, default, low=None, high=None,
+               dynamic_typing: bool = False) -> ParameterDescriptor:
+    """What `ros2 param describe` shows of a parameter (rcl_interfaces/ParameterDescriptor): its
+    description, its type (that of `default`) and, where it has one, its range [low, high]."""
+    kind = (ParameterType.PARAMETER_STRING_ARRAY if isinstance(default, (list, tuple))
+            else PARAMETER_TYPES[type(default)])
+    out = ParameterDescriptor(description=description, type=kind, dynamic_typing=dynamic_typing)
+    if low is not None or high is not None:
+        if kind == ParameterType.PARAMETER_INTEGER:
+            out.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+        else:
+            out.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if low is None else float(low),
+                to_value=math.inf if high is None else float(high), step=0.0)]
+    return out
+
+
+def declare(node, name: str, default, description: str, low=None, high=None):
+    """Declare a parameter with its descriptor (`descriptor`); a value of the wrong type or out of
+    range in the params file becomes a clear error that names the parameter."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     try:
-        return node.declare_parameter(name, default).value
+        return node.declare_parameter(name, default, descriptor(description, default, low, high)).value
     except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-        raise NodeConfigError(f"{node.get_name()}: parameter '{name}' has the wrong type "
-                              f"(expected {type(default).__name__}): {exc}") from None
+        raise NodeConfigError(f"{node.get_name()}: parameter '{name}' has the wrong type (expected "
+                              f"{type(default).__name__}) or is out of range: {exc}") from None
+
+
+def describe_sim_time(node) -> None:
+    """rclpy declares `use_sim_time` itself, without a description: give it one."""
+    node.set_descriptor("use_sim_time", ParameterDescriptor(
+        description="true: the node's clock follows /clock (the graph's simulation time)",
+        type=ParameterType.PARAMETER_BOOL))
 
 
 def scenario_path_parameter(node, default: str) -> str:
@@ -67,7 +89,9 @@ def scenario_path_parameter(node, default: str) -> str:
     glider_sim.resources.find_scenario does: relative to the --params-file's folder, the current
     folder, or the package's config, or by name."""
     from glider_sim.resources import find_scenario
-    value = declare(node, "scenario", "") or default
+    value = declare(node, "scenario", "", "scenario (or mission) YAML: a path, found from the "
+                    "--params-file's folder, the current folder or the package's config, or a name; "
+                    f"empty: {default}") or default
     return str(find_scenario(value, params_file_list(ROS_ARGV or sys.argv)))
 
 
@@ -75,6 +99,21 @@ def scenario_parameter(node):
     """Load the scenario named by the 'scenario' parameter (vehicle, environment, initial state)."""
     from glider_sim.scenario import load_scenario
     return load_scenario(scenario_path_parameter(node, "scenarios/virtual_mooring_24h.yaml"))
+
+
+STATE_ACK_TIMEOUT_S = 5.0     # wall time a state message waits for every reader to have the last one
+
+
+def publish_state(pub, msg) -> None:
+    """Publish on a latched writer of depth 1 (names.latched_qos(): a late subscriber gets the
+    current state), once every reader has the previous message: a reliable keep-last writer drops
+    its oldest message when a new one comes, even for a reader that has not acknowledged it yet (the
+    recorder, which may lag behind). Waits at most STATE_ACK_TIMEOUT_S (a reader that is gone)."""
+    from rclpy.duration import Duration
+    if not pub.wait_for_all_acked(Duration(nanoseconds=int(STATE_ACK_TIMEOUT_S * 1e9))):
+        print(f"{pub.topic_name}: not every reader has the previous state after "
+              f"{STATE_ACK_TIMEOUT_S:.0f} s", file=sys.stderr)
+    pub.publish(msg)
 
 
 SHUTDOWN_REPORT_S = 5.0       # after the readers' wait: a shutdown still running logs its stacks

@@ -6,9 +6,10 @@ publishes, subscribes and queries the graph. Alone (`ros2 run glider_sim dynamic
 which nodes it waits for, and after `actuator_wait_s` runs the actuators whose nodes are absent
 on the engine's own emulators (at once with `internal_actuators:=true`).
 
-One vehicle (the `scenario` parameter) has its topics under /glider. A fleet (`fleet: [glider1,
-glider2]` with `fleet_scenarios`) shares this node's one /clock: each vehicle has its topics, its
-actuator nodes and its controller under its own namespace (/glider1/...).
+One vehicle (the `scenario` parameter) has its topics in the node's namespace: /glider unless
+`-r __ns:=/glider2` moves it. A fleet (`fleet: [glider1, glider2]` with `fleet_scenarios`) shares this
+node's one /clock: each vehicle has its topics, its actuator nodes and its controller in a namespace
+of its own, relative to this node's (started with `-r __ns:=/`: /glider1/...).
 `real_time_factor` > 0 paces ticks against the wall clock; 0 runs as fast as the graph answers.
 """
 from __future__ import annotations
@@ -34,6 +35,7 @@ from glider_sim.nodes.common import (
     SIM_TIME,
     ActuatorReporter,
     declare,
+    describe_sim_time,
     params_file_list,
     run_nodes,
     scenario_parameter,
@@ -52,15 +54,17 @@ BATCH_S = 0.003               # wall time of ticks run in one callback when noth
 class SimulatedVehicle:
     """One vehicle of the graph: its engine, the topics of its namespace, its actuators' positions."""
 
-    def __init__(self, node: Node, namespace: str, scenario, key_prefix: str):
+    def __init__(self, node: Node, vehicle: str, scenario):
         from glider_sim.simulator import Simulator
-        self.node, self.ns, self.prefix = node, namespace, key_prefix
+        self.node, self.vehicle = node, vehicle
+        self.ns = names.full_name(vehicle, node.get_namespace()) if vehicle else node.get_namespace()
+        self.prefix = self.ns.strip("/") + "/" if self.ns != "/" else ""
         self.sim = Simulator(scenario.vehicle, scenario.environment, seed=scenario.seed)
         init = dict(scenario.initial)
         self.sim.reset(actuators=init.pop("actuators", {}), **init)
         self.actual = {name: act.actual for name, act in self.sim.actuators.items()}
         self.sim.set_external_actuators(self.actual)
-        self.pub = {self.topic(t): node.create_publisher(cls, self.topic(t), node.pub_qos)
+        self.pub = {self.topic(t): node.create_publisher(cls, self.topic(t), node.sensor_qos)
                     for t, cls in SENSOR_TOPICS}
         self.reporters: dict[str, ActuatorReporter] = {}     # actuators run in the node
         self.record_only: set[str] = set()
@@ -71,7 +75,13 @@ class SimulatedVehicle:
         node.create_subscription(Header, self.topic(names.TICK_ACK), node.on_ack, qos)
 
     def topic(self, name: str) -> str:
-        return names.in_namespace(name, self.ns)
+        """A vehicle topic relative to the node's namespace: as it is for the one vehicle, in the
+        vehicle's own namespace in a fleet ('glider1/odom')."""
+        return f"{self.vehicle}/{name}" if self.vehicle and not name.startswith("/") else name
+
+    def resolved(self, name: str) -> str:
+        """The topic's full name, for graph queries."""
+        return self.node.resolve_topic_name(self.topic(name))
 
     def key(self, actuator: str) -> str:
         """The protocol's name of an actuator: 'pump', or 'glider1/pump' in a fleet."""
@@ -180,7 +190,7 @@ class SimulatedVehicle:
         """The topics whose only subscriber is the recorder (nodes may join: refreshed every 2 s)."""
         self.record_only = set()
         for topic in map(self.topic, RECORD_ONLY_CANDIDATES):
-            infos = self.node.get_subscriptions_info_by_topic(topic)
+            infos = self.node.get_subscriptions_info_by_topic(self.pub[topic].topic_name)
             if infos and all(i.node_name == names.RECORDER_READER for i in infos):
                 self.record_only.add(topic)
 
@@ -192,7 +202,7 @@ class SimulatedVehicle:
         deaf = set()
         subscribed_to_status = set()
         for topic, pub in self.pub.items():
-            infos = self.node.get_subscriptions_info_by_topic(topic)
+            infos = self.node.get_subscriptions_info_by_topic(pub.topic_name)
             subs = {f"{i.node_namespace.rstrip('/')}/{i.node_name}".lstrip("/") for i in infos}
             if topic == self.topic(names.STATUS):
                 subscribed_to_status = subs & keys
@@ -208,42 +218,60 @@ class SimulatedVehicle:
         topics = RECORDED_TOPICS + tuple(names.ACTUATOR_TOPICS[a][0] for a in self.sim.actuators)
         if with_controllers:
             topics += (names.TICK_ACK, names.MISSION_STATE)
-        return all(recorder_reads(self.node, topic, self.pub.get(topic)) for topic in map(self.topic, topics)
-                   if self.node.count_publishers(topic) > 0)
+        return all(recorder_reads(self.node, self.resolved(topic), self.pub.get(self.topic(topic)))
+                   for topic in topics if self.node.count_publishers(self.resolved(topic)) > 0)
 
 
 def recorder_reads(node: Node, topic: str, pub=None) -> bool:
-    """The recorder subscribes to `topic`, and `pub` (this node's writer of it, if any) has matched
-    every reader: a volatile writer sends nothing to a reader it has not matched yet."""
+    """The recorder subscribes to `topic` (a full name), its reader has matched every writer of it
+    on the reader's side (`node.recorder_matched`, from names.RECORDER_MATCHED), and `pub` (this
+    node's writer of it, if any) has matched every reader: a volatile writer sends nothing to a
+    reader it has not matched, and a volatile reader drops what comes before it has matched."""
     infos = node.get_subscriptions_info_by_topic(topic)
     if not any(info.node_name == names.RECORDER_READER for info in infos):
+        return False
+    if node.recorder_matched.get(topic, 0) < node.count_publishers(topic):
         return False
     return pub is None or pub.get_subscription_count() >= len(infos)
 
 
 class DynamicsNode(Node):
-    def __init__(self):
-        super().__init__("dynamics_node", parameter_overrides=SIM_TIME)
-        self.pub_qos = names.recorded_qos(RECORD_DEPTH)
-        self.vehicles = [SimulatedVehicle(self, ns, scenario, prefix)
-                         for ns, scenario, prefix in self._fleet()]
+    def __init__(self, namespace: str = names.NAMESPACE):
+        super().__init__("dynamics_node", namespace=namespace, parameter_overrides=SIM_TIME)
+        describe_sim_time(self)
+        self.pub_qos = names.recorded_qos(RECORD_DEPTH)         # the actuators it runs itself
+        self.sensor_qos = names.reliable_qos(RECORD_DEPTH)      # /clock and the sensors: volatile
+        self.recorder_matched: dict[str, int] = {}
+        self.vehicles = [SimulatedVehicle(self, vehicle, scenario) for vehicle, scenario in self._fleet()]
         first = self.vehicles[0].sim
-        dt = self._number("dt", self.dt_default, positive=True)
-        duration = self._number("duration_s", 0.0)
-        controllers = set(declare(self, "lockstep_controllers", [""])) - {""}
+        dt = self._number("dt", self.dt_default,
+                          "engine step and lockstep tick [s] (default: the scenario's)", positive=True)
+        duration = self._number("duration_s", 0.0, "sim time to run [s]; 0: until stopped")
+        controllers = set(declare(self, "lockstep_controllers", [""],
+                                  "nodes (names in each vehicle's namespace) that acknowledge every "
+                                  "tick on tick_ack before the next /clock")) - {""}
         self.controller_names = controllers
         self.protocol = lockstep.Lockstep(
             dt, [v.key(a) for v in self.vehicles for a in v.sim.actuators],
             [v.key(c) for v in self.vehicles for c in controllers],
-            max_wait_s=self._number("max_wait_s", 5.0, positive=True),
-            real_time_factor=self._number("real_time_factor", 0.0),
+            max_wait_s=self._number("max_wait_s", 5.0, "wall time [s] to wait for a silent node before "
+                                    "going on with its last values", positive=True),
+            real_time_factor=self._number("real_time_factor", 0.0, "sim seconds per wall second; "
+                                          "0: as fast as the graph answers"),
             duration_s=duration if duration > 0 else math.inf,
             window_ticks=self._window(),
-            internal_actuators=declare(self, "internal_actuators", False),
-            actuator_wait_s=self._number("actuator_wait_s", 10.0),
-            wait_for_recorder=declare(self, "wait_for_recorder", False), now=time.monotonic())
-        self.clock_pub = self.create_publisher(Clock, names.CLOCK, self.pub_qos)
+            internal_actuators=declare(self, "internal_actuators", False,
+                                       "true: run every actuator on the engine's own emulators at once"),
+            actuator_wait_s=self._number("actuator_wait_s", 10.0, "wall time [s] after which actuators "
+                                         "whose nodes are absent run on the engine's emulators; "
+                                         "0: wait for their nodes for ever"),
+            wait_for_recorder=declare(self, "wait_for_recorder", False,
+                                      "true: start only once recorder_node records every topic"),
+            now=time.monotonic())
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK, self.sensor_qos)
         self.create_subscription(Header, names.RECORDER_PROGRESS, self._on_progress, names.latched_qos())
+        self.create_subscription(DiagnosticArray, names.RECORDER_MATCHED, self._on_matched,
+                                 names.latched_qos())
         self.sim = first                            # the single vehicle's engine (tests, tools)
         self.done = False
         self.next_graph_check = 0.0
@@ -251,16 +279,19 @@ class DynamicsNode(Node):
         self.create_timer(0.005, self._poll, clock=steady)                      # wall time
 
     def _fleet(self) -> list:
-        """(namespace, scenario, protocol key prefix) per vehicle: the `scenario` parameter's one
-        vehicle under /glider, or the `fleet` with its `fleet_scenarios`."""
+        """(vehicle, scenario) per vehicle: the `scenario` parameter's one vehicle in the node's
+        namespace (vehicle ''), or the `fleet` (namespaces relative to the node's) with its
+        `fleet_scenarios`."""
         from glider_sim.resources import find_scenario
         from glider_sim.scenario import load_scenario
-        fleet = [f for f in declare(self, "fleet", [""]) if f]
+        fleet = [f for f in declare(self, "fleet", [""], "a fleet's vehicles: one namespace each, "
+                                    "relative to this node's; empty: the one vehicle of 'scenario'") if f]
         if not fleet:
             scenario = scenario_parameter(self)
             self.dt_default = scenario.dt_s
-            return [(names.vehicle_namespace(self.get_namespace()), scenario, "")]
-        files = [f for f in declare(self, "fleet_scenarios", [""]) if f]
+            return [("", scenario)]
+        files = [f for f in declare(self, "fleet_scenarios", [""],
+                                    "one scenario YAML per vehicle of 'fleet', in its order") if f]
         if len(files) != len(fleet):
             raise ValueError(f"parameter 'fleet_scenarios' must name one scenario per vehicle of 'fleet' "
                              f"{fleet}, got {files}")
@@ -268,19 +299,21 @@ class DynamicsNode(Node):
         params = params_file_list(ROS_ARGV or sys.argv)
         scenarios = [load_scenario(find_scenario(f, params, field="fleet_scenarios")) for f in files]
         self.dt_default = scenarios[0].dt_s
-        return [(names.vehicle_namespace(ns), sc, ns.strip("/") + "/") for ns, sc in zip(fleet, scenarios)]
+        return list(zip(fleet, scenarios))
 
-    def _number(self, name: str, default: float, positive: bool = False) -> float:
-        value = declare(self, name, float(default))
+    def _number(self, name: str, default: float, description: str, positive: bool = False) -> float:
+        value = declare(self, name, float(default), description, low=0.0)
         if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
             raise ValueError(f"parameter '{name}' must be a {'positive' if positive else 'non-negative'} "
                              f"number, got {value!r}")
         return value
 
     def _window(self) -> int:
-        value = declare(self, "recorder_window_ticks", RECORDER_WINDOW_TICKS)
-        if not 1 <= value <= RECORD_DEPTH // 4:
-            raise ValueError(f"parameter 'recorder_window_ticks' must be in [1, {RECORD_DEPTH // 4}] "
+        value = declare(self, "recorder_window_ticks", RECORDER_WINDOW_TICKS,
+                        "flow control: /clock runs at most this many ticks ahead of what the "
+                        "recorder has written", low=1, high=lockstep.MAX_WINDOW_TICKS)
+        if not 1 <= value <= lockstep.MAX_WINDOW_TICKS:
+            raise ValueError(f"parameter 'recorder_window_ticks' must be in [1, {lockstep.MAX_WINDOW_TICKS}] "
                              f"(inside the {RECORD_DEPTH}-message history), got {value}")
         return value
 
@@ -288,6 +321,13 @@ class DynamicsNode(Node):
     def on_ack(self, msg: Header) -> None:
         self.protocol.acked_at(msg.frame_id, convert.from_stamp(msg.stamp))
         self.advance()
+
+    def _on_matched(self, msg: DiagnosticArray) -> None:
+        """What the recorder's readers have matched: topic -> number of writers."""
+        try:
+            self.recorder_matched = {kv.key: int(kv.value) for status in msg.status for kv in status.values}
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring malformed {names.RECORDER_MATCHED}: {exc}")
 
     def _on_progress(self, msg: Header) -> None:
         self.protocol.recorder_progress(convert.from_stamp(msg.stamp))

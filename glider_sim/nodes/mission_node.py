@@ -1,10 +1,11 @@
 """mission_node: the virtual-mooring controller (glider_control) on the graph's topics.
 
 It reads only what the vehicle would: pressure depth, IMU attitude, altimeter, GPS fixes, the
-actuators' reported positions and power, and a leak input (/glider/faults/leak, std_msgs/Bool).
-It is a lockstep controller of dynamics_node: it steps the controller once per /glider/status tick,
+actuators' reported positions and power, and a leak input (`faults/leak`, std_msgs/Bool).
+It is a lockstep controller of dynamics_node: it steps the controller once per `status` tick,
 after that tick's sensor messages, publishes the commands that changed, then acknowledges the tick.
-Services (std_srvs/Trigger): /glider/mission/start, /abort, /pause_at_surface.
+Services (std_srvs/Trigger): `mission/start`, `mission/abort`, `mission/pause_at_surface`. Topics
+and services are relative to the node's namespace: /glider unless `-r __ns:=...` moves it.
 Parameters: `scenario` (the mission YAML), `autostart`, and the between-cycle changes
 watch_circle_lat_deg, watch_circle_lon_deg, watch_circle_radius_m, seabed_depth_m, max_depth_m,
 sleep_s, cycles (set with `ros2 param set`; they take effect when the glider next leaves the
@@ -28,10 +29,11 @@ from glider_sim.nodes.common import (
     RECORD_DEPTH,
     SIM_TIME,
     declare,
+    describe_sim_time,
     node_id,
+    publish_state,
     run_nodes,
     scenario_path_parameter,
-    vehicle_topic,
 )
 from glider_sim.nodes.readiness import publishers_matched
 
@@ -39,48 +41,60 @@ DIAGNOSTICS_PERIOD_S = 600.0                     # sim time between routine diag
 CHANGE_PARAMS = {"watch_circle_lat_deg": "circle_lat_deg", "watch_circle_lon_deg": "circle_lon_deg",
                  "watch_circle_radius_m": "circle_radius_m", "seabed_depth_m": "seabed_depth_m",
                  "max_depth_m": "max_depth_m", "sleep_s": "sleep_s", "cycles": "cycles"}
+# parameter -> (description, range): the changes `ros2 param set` makes between cycles
+CHANGE_DESCRIPTIONS = {
+    "watch_circle_lat_deg": ("watch circle centre latitude [deg]", (-90.0, 90.0)),
+    "watch_circle_lon_deg": ("watch circle centre longitude [deg]", (-180.0, 180.0)),
+    "watch_circle_radius_m": ("watch circle radius [m]", (0.0, None)),
+    "seabed_depth_m": ("charted seabed depth at the mooring [m]", (0.0, None)),
+    "max_depth_m": ("deepest the glider dives [m]", (0.0, None)),
+    "sleep_s": ("time on the seabed between dives [s]", (0.0, None)),
+    "cycles": ("dive cycles to run", (0, 2**31 - 1)),
+}
 
 
 class MissionNode(Node):
     is_controller = True          # a single-process graph ends when every controller is done
-    def topic(self, name: str) -> str:
-        return vehicle_topic(self, name)
 
-    def __init__(self, namespace: str = ""):
+    def __init__(self, namespace: str = names.NAMESPACE):
         super().__init__("mission_node", namespace=namespace, parameter_overrides=SIM_TIME)
+        describe_sim_time(self)
         from glider_control.config import load_mission
         from glider_control.mission import MissionController
         self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
         cfg = self.mission.config
-        self.ctl = MissionController(cfg, self.mission.scenario.vehicle,
-                                     autostart=declare(self, "autostart", True))
+        autostart = declare(self, "autostart", True,
+                            "true: start the mission at once; false: on the mission/start service")
+        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=autostart)
         for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
             value = getattr(cfg, field)                     # from the first surfacing on
-            given = declare(self, param, int(value) if field == "cycles" else float(value))
+            text, (low, high) = CHANGE_DESCRIPTIONS[param]
+            if high is None:
+                high = 2**31 - 1 if field == "cycles" else math.inf
+            given = declare(self, param, int(value) if field == "cycles" else float(value),
+                            f"{text}; a change applies when the glider next leaves the surface", low, high)
             if given != value:
                 self.ctl.request_change(field, given)
         self.add_on_set_parameters_callback(self._on_params)
         qos = names.reliable_qos()
         pub_qos = names.recorded_qos(RECORD_DEPTH)          # a late-matched recorder gets them
-        self.cmd = {a: self.create_publisher(Float64, self.topic(names.ACTUATOR_TOPICS[a][0]), pub_qos)
+        self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
                     for a in self.ctl.fitted}
-        self.drop_pub = self.create_publisher(Float64, self.topic(names.DROP_WEIGHT), pub_qos)
-        self.state_pub = self.create_publisher(String, self.topic(names.MISSION_STATE),      # latched
-                                               names.latched_qos(names.STATE_HISTORY))
-        self.diag_pub = self.create_publisher(DiagnosticArray, self.topic(names.MISSION_DIAGNOSTICS),
-                                              names.latched_qos(names.STATE_HISTORY))
-        self.ack_pub = self.create_publisher(Header, self.topic(names.TICK_ACK), pub_qos)
-        self.create_subscription(Float64, self.topic(names.DEPTH), self._on_depth, qos)
-        self.create_subscription(Imu, self.topic(names.IMU), self._on_imu, qos)
-        self.create_subscription(Range, self.topic(names.ALTIMETER), self._on_altimeter, qos)
-        self.create_subscription(NavSatFix, self.topic(names.GPS_FIX), self._on_fix, qos)
-        self.create_subscription(JointState, self.topic(names.ACTUATORS), self._on_joints, qos)
-        self.create_subscription(DiagnosticArray, self.topic(names.POWER), self._on_power, qos)
-        self.create_subscription(Bool, self.topic(names.LEAK), self._on_leak, qos)
-        self.create_subscription(DiagnosticArray, self.topic(names.STATUS), self._on_status, qos)
+        self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, names.latched_qos())
+        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, names.latched_qos())
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
+        self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
+        self.create_subscription(Imu, names.IMU, self._on_imu, qos)
+        self.create_subscription(Range, names.ALTIMETER, self._on_altimeter, qos)
+        self.create_subscription(NavSatFix, names.GPS_FIX, self._on_fix, qos)
+        self.create_subscription(JointState, names.ACTUATORS, self._on_joints, qos)
+        self.create_subscription(DiagnosticArray, names.POWER, self._on_power, qos)
+        self.create_subscription(Bool, names.LEAK, self._on_leak, qos)
+        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
         for srv, handler in ((names.SRV_START, self.ctl.start), (names.SRV_ABORT, self.ctl.abort),
                              (names.SRV_PAUSE_AT_SURFACE, self.ctl.pause_at_surface)):
-            self.create_service(Trigger, self.topic(srv), lambda req, resp, h=handler: self._trigger(h, resp))
+            self.create_service(Trigger, srv, lambda req, resp, h=handler: self._trigger(h, resp))
         self.depth_count = 0
         self.depth = math.nan
         self.attitude = (math.nan, math.nan, math.nan)
@@ -104,7 +118,7 @@ class MissionNode(Node):
         if not self.ready and self.pending:
             own = [*self.cmd.values(), self.state_pub, self.diag_pub, self.ack_pub, self.drop_pub]
             publishers = {pub.topic_name: pub for pub in own}
-            required = {self.topic(names.ACTUATOR_TOPICS[a][0]): f"{a}_node" for a in self.cmd}
+            required = {pub.topic_name: f"{a}_node" for a, pub in self.cmd.items()}
             self.ready = publishers_matched(self, publishers, required)
             self._try_tick()
 
@@ -200,7 +214,7 @@ class MissionNode(Node):
     def _publish_state(self, t: float) -> None:
         ctl = self.ctl
         self.last_state = ctl.state
-        self.state_pub.publish(String(data=self._state_text()))
+        publish_state(self.state_pub, String(data=self._state_text()))
         self._publish_diagnostics(t)
         self.get_logger().info(f"t = {t:.0f} s: {self._state_text()} at {self.depth:.1f} m")
 
@@ -214,7 +228,8 @@ class MissionNode(Node):
         status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
                                   message=text,
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
-        self.diag_pub.publish(DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        publish_state(self.diag_pub,
+                      DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
 
 
 def main(argv=None) -> int:

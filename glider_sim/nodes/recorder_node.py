@@ -21,8 +21,11 @@ hold in batches: nothing runs per message, so the recorder wakes ~50 times a sec
 ~6000. At idle priority it also never takes a core from the lockstep chain. The subscriptions keep
 common.RECORD_DEPTH messages, and so do the graph's publishers, which also wait at exit until the
 recorder has them: the recorder may fall behind without losing data.
-After each batch it publishes on /recorder/progress (std_msgs/Header, transient local) the last
-/clock it has written: dynamics_node runs at most `recorder_window_ticks` ahead of it (flow
+On every discovery pass it publishes on /recorder/matched (diagnostic_msgs/DiagnosticArray,
+latched) how many writers each of its readers has matched on the reader's side: dynamics_node
+starts the graph only once they match every writer (a volatile reader drops what a writer sends
+before that). After each batch it publishes on /recorder/progress (std_msgs/Header, transient
+local) the last /clock it has written: dynamics_node runs at most `recorder_window_ticks` ahead of it (flow
 control), so however slow the recorder is, the graph slows down and nothing is lost.
 SIGINT/SIGTERM (common.run_nodes) -> `finish()` takes what is already queued and closes the bag.
 
@@ -39,6 +42,8 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
@@ -47,21 +52,36 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import Header
 
 from glider_msgs_py.bag import BagWriter, message_class, stamp_ns, starts_with_stamp
-from glider_msgs_py.names import CLOCK, RECORDER_PROGRESS, RECORDER_READER, latched_qos, reliable_qos
-from glider_sim.nodes.common import RECORD_DEPTH, SIM_TIME, NodeConfigError, declare, run_nodes
+from glider_msgs_py.names import (
+    CLOCK,
+    RECORDER_MATCHED,
+    RECORDER_PROGRESS,
+    RECORDER_READER,
+    latched_qos,
+    reliable_qos,
+)
+from glider_sim.nodes.common import (
+    RECORD_DEPTH,
+    SIM_TIME,
+    NodeConfigError,
+    declare,
+    describe_sim_time,
+    descriptor,
+    run_nodes,
+)
 
-SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events", RECORDER_PROGRESS)
+SKIPPED_BY_DEFAULT = ("/rosout", "/parameter_events", RECORDER_PROGRESS, RECORDER_MATCHED)
 WATCHDOG_THREAD = "priority_watch"
 DDS_NICE = 10               # the recorder's DDS threads: behind the chain, never starved for good
 CLOCK_HISTORY = 20_000      # recent /clock (source timestamp, sim time) pairs kept for log times
 
 
-def number_parameter(node: Node, name: str, default: float, positive: bool = False) -> float:
+def number_parameter(node: Node, name: str, default: float, description: str,
+                     positive: bool = False) -> float:
     """A float parameter that also accepts an integer (`-p rate:=10`); a bad value is a clear
     NodeConfigError (exit 2 from run_nodes)."""
-    from rcl_interfaces.msg import ParameterDescriptor
-    value = node.declare_parameter(name, float(default),
-                                   ParameterDescriptor(dynamic_typing=True)).value
+    value = node.declare_parameter(name, float(default), descriptor(
+        f"{description} ({'> 0' if positive else '>= 0'})", float(default), dynamic_typing=True)).value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise NodeConfigError(f"{node.get_name()}: parameter '{name}' must be a number, got {value!r}")
     if value < 0 or (positive and value == 0):
@@ -77,8 +97,11 @@ def _hidden(topic: str) -> bool:
 class RecorderNode(Node):
     def __init__(self):
         super().__init__("recorder_node", parameter_overrides=SIM_TIME)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        describe_sim_time(self)
+        self.declare_parameter("output", "", descriptor("bag directory to create (required)", ""))
+        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="topics to record; unset or empty: every topic but /rosout, /parameter_events, "
+                        "the recorder's own and hidden ones", type=Parameter.Type.STRING_ARRAY.value))
         output = self.get_parameter("output").value
         if not output:
             raise NodeConfigError("recorder_node: parameter 'output' (bag directory) is required")
@@ -87,13 +110,19 @@ class RecorderNode(Node):
         except ParameterUninitializedException:          # not given: record everything
             wanted = []
         self.wanted: Optional[List[str]] = [t for t in (wanted or []) if t] or None
-        chunk_period = number_parameter(self, "chunk_period_s", 1.0, positive=True)
-        discovery_period = number_parameter(self, "discovery_period_s", 0.5, positive=True)
-        take_period = number_parameter(self, "take_period_s", 0.02, positive=True)
-        self.idle_priority = declare(self, "idle_priority", True)
+        chunk_period = number_parameter(self, "chunk_period_s", 1.0, "sim time [s] a chunk spans before "
+                                        "it is written out (what a SIGKILL may lose)", positive=True)
+        discovery_period = number_parameter(self, "discovery_period_s", 0.5, "wall time [s] between "
+                                            "searches of the graph for new topics", positive=True)
+        take_period = number_parameter(self, "take_period_s", 0.02, "wall time [s] between batches "
+                                       "taken from the subscriptions", positive=True)
+        self.idle_priority = declare(self, "idle_priority", True, "true: take and write under "
+                                     "SCHED_IDLE while the machine has CPU to spare (own process only)")
 
         self.writer = BagWriter(output, chunk_period_s=chunk_period)
         self._progress_pub = self.create_publisher(Header, RECORDER_PROGRESS, latched_qos())
+        self._matched_pub = self.create_publisher(DiagnosticArray, RECORDER_MATCHED, latched_qos())
+        self._matched: Dict[str, int] = {}           # topic -> writers its reader has matched
         self._progress = None                        # sim time [ns] of the last progress sent
         self.last_take: Optional[float] = None       # wall time of the last batch (priority watchdog)
         self._clock_sent: List[int] = []             # source timestamps (wall ns) of recent /clock
@@ -161,6 +190,17 @@ class RecorderNode(Node):
             if CLOCK in self._subs:                  # keep /clock last (see take_all)
                 self._subs[CLOCK] = self._subs.pop(CLOCK)
             self.get_logger().info(f"recording {topic} [{type_name}]")
+        self._publish_matched()
+
+    def _publish_matched(self) -> None:
+        """How many writers each reader has matched, on the reader's side (the graph lists a writer
+        as soon as either side has seen it): on change."""
+        matched = {topic: sub.get_publisher_count() for topic, sub in self._subs.items()}
+        if matched != self._matched:
+            self._matched = matched
+            values = [KeyValue(key=topic, value=str(n)) for topic, n in matched.items()]
+            self._matched_pub.publish(DiagnosticArray(status=[DiagnosticStatus(
+                name=self.get_name(), message="writers matched per recorded topic", values=values)]))
 
     # ------------------------------------------------------------------ data
     def take_all(self, final: bool = False) -> int:
@@ -174,13 +214,8 @@ class RecorderNode(Node):
         batch = []
         for topic, sub in self._subs.items():
             is_clock = topic == CLOCK
-            with sub.handle:
-                while True:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        break
-                    data, info = taken
-                    batch.append((info["source_timestamp"], not is_clock, len(batch), topic, data))
+            for data, info in take_raw(sub):
+                batch.append((info["source_timestamp"], not is_clock, len(batch), topic, data))
         batch.sort()
         out = []
         clocked = self._clock_known()
@@ -261,6 +296,23 @@ class RecorderNode(Node):
     def destroy_node(self) -> None:
         self._reader.destroy_node()
         super().destroy_node()
+
+
+def take_raw(sub):
+    """Every message `sub` (made with raw=True) holds, as (serialized bytes, message info dict with
+    'source_timestamp' [ns]), taken without running a callback.
+
+    rclpy's public API delivers messages only through an executor's callbacks, one call per message;
+    recording takes them in batches from a node no executor spins, so this calls the take that
+    rclpy's own executor and rclpy.wait_for_message make: `Subscription.handle.take_message(msg_type,
+    raw)`. It is not a documented API: test_recorder_ros checks that it still takes a raw message and
+    its source timestamp, and fails if rclpy changes it."""
+    with sub.handle:
+        while True:
+            taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            yield taken
 
 
 def _never_called(_data) -> None:

@@ -1,9 +1,10 @@
 """schedule_node: drives the actuators from a scenario's step list over topics.
 
-It runs the same glider_sim.scenario.Schedule as the in-process runner. On every /glider/status
-tick it fires the steps whose conditions are met, publishes their commands, and then acknowledges
-the tick on /glider/tick_ack (it is a lockstep controller of dynamics_node). When the schedule is
-finished it publishes 'finished' on /glider/mission/state and exits.
+It runs the same glider_sim.scenario.Schedule as the in-process runner. On every `status` tick it
+fires the steps whose conditions are met, publishes their commands, and then acknowledges the tick
+on `tick_ack` (it is a lockstep controller of dynamics_node). When the schedule is finished it
+publishes 'finished' on `mission/state` (latched) and exits. Topics are relative to the node's
+namespace: /glider unless `-r __ns:=...` moves it.
 """
 from __future__ import annotations
 
@@ -18,10 +19,11 @@ from glider_msgs_py import convert, names
 from glider_sim.nodes.common import (
     RECORD_DEPTH,
     SIM_TIME,
+    describe_sim_time,
     node_id,
+    publish_state,
     run_nodes,
     scenario_parameter,
-    vehicle_topic,
 )
 from glider_sim.nodes.readiness import publishers_matched
 from glider_sim.scenario import Schedule
@@ -36,21 +38,19 @@ def status_values(msg: DiagnosticArray) -> dict[str, str]:
 
 class ScheduleNode(Node):
     is_controller = True          # a single-process graph ends when every controller is done
-    def topic(self, name: str) -> str:
-        return vehicle_topic(self, name)
 
-    def __init__(self, namespace: str = ""):
+    def __init__(self, namespace: str = names.NAMESPACE):
         super().__init__("schedule_node", namespace=namespace, parameter_overrides=SIM_TIME)
+        describe_sim_time(self)
         self.scenario = scenario_parameter(self)
         self.schedule = Schedule(self.scenario)
         qos = names.reliable_qos()
         pub_qos = names.recorded_qos(RECORD_DEPTH)          # a late-matched recorder gets them
-        self.cmd = {name: self.create_publisher(Float64, self.topic(topic), pub_qos)
+        self.cmd = {name: self.create_publisher(Float64, topic, pub_qos)
                     for name, (topic, _, _) in names.ACTUATOR_TOPICS.items()}
-        self.state_pub = self.create_publisher(String, self.topic(names.MISSION_STATE),      # latched
-                                               names.latched_qos(names.STATE_HISTORY))
-        self.ack_pub = self.create_publisher(Header, self.topic(names.TICK_ACK), pub_qos)
-        self.create_subscription(DiagnosticArray, self.topic(names.STATUS), self._on_status, qos)
+        self.state_pub = self.create_publisher(String, names.MISSION_STATE, names.latched_qos())
+        self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
+        self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
         self.actuators = [a for a in names.ACTUATOR_TOPICS if a in self.scenario.vehicle.actuators]
         self.pending: DiagnosticArray | None = None
         self.ready = False
@@ -64,7 +64,7 @@ class ScheduleNode(Node):
         if not self.ready and self.pending is not None:
             own = [*(self.cmd[a] for a in self.actuators), self.state_pub, self.ack_pub]
             publishers = {pub.topic_name: pub for pub in own}
-            required = {self.topic(names.ACTUATOR_TOPICS[a][0]): f"{a}_node" for a in self.actuators}
+            required = {self.cmd[a].topic_name: f"{a}_node" for a in self.actuators}
             self.ready = publishers_matched(self, publishers, required)
         if self.ready and self.pending is not None:
             msg, self.pending = self.pending, None
@@ -88,10 +88,10 @@ class ScheduleNode(Node):
         for step in self.schedule.update(t, depth, on_seabed, antenna_out):
             for actuator, value in step.set.items():
                 self.cmd[actuator].publish(Float64(data=float(value)))
-            self.state_pub.publish(convert.mission_state(step.name))
+            publish_state(self.state_pub, convert.mission_state(step.name))
             self.get_logger().info(f"t = {t:.0f} s: {step.name} at {depth:.1f} m")
         if self.schedule.finished and not self.done:
-            self.state_pub.publish(convert.mission_state("finished"))
+            publish_state(self.state_pub, convert.mission_state("finished"))
             self.done = True
         self.ack_pub.publish(Header(stamp=msg.header.stamp, frame_id=node_id(self)))
 

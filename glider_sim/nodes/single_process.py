@@ -3,13 +3,15 @@
     python -m glider_sim.nodes.single_process [--record] --vehicle NS:CONTROLLER:ACTUATOR,... ...
         --ros-args --params-file FILE
 
-One `--vehicle` per vehicle: its namespace ('/' for the single vehicle under /glider), its
-controller (mission_node or schedule_node) and its actuator nodes.
+One `--vehicle` per vehicle: its namespace ('/' for the single vehicle in the nodes' default
+namespace, /glider), its controller (mission_node or schedule_node) and its actuator nodes. With
+namespaces (a fleet) dynamics_node runs in the root namespace, where the fleet's namespaces are.
 """
 from __future__ import annotations
 
 import sys
 
+from glider_msgs_py import names
 from glider_sim.nodes.common import run_nodes
 
 
@@ -32,8 +34,11 @@ def main(argv=None) -> int:
     from glider_sim.nodes.schedule_node import ScheduleNode
     argv = sys.argv if argv is None else argv
     controllers = {"mission_node": MissionNode, "schedule_node": ScheduleNode}
-    factories = [DynamicsNode]
-    for namespace, controller, actuators in vehicles(argv):
+    plan = vehicles(argv)
+    fleet = any(namespace for namespace, _, _ in plan)
+    factories = [lambda: DynamicsNode(namespace="/") if fleet else DynamicsNode()]
+    for namespace, controller, actuators in plan:
+        namespace = namespace or names.NAMESPACE
         factories.append(lambda c=controllers[controller], ns=namespace: c(namespace=ns))
         factories += [lambda a=a, ns=namespace: ActuatorNode(a, namespace=ns) for a in actuators]
     if "--record" in argv:
