@@ -417,7 +417,10 @@ def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
         (m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)), qos)
     client.node.create_subscription(Float64, names.DEPTH, lambda m: got_depth.append(m.data), qos)
     proc = spawn([sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
-                  "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0"], env=ros_env(domain))
+                  "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0",
+                  # the player waits that long (this client reads two of its topics): time for the
+                  # client's readers to match its writers on a loaded machine
+                  "-p", "wait_for_subscribers_s:=10.0"], env=ros_env(domain))
     try:
         client.spin(120, until=lambda: len(got_imu) >= len(recorded) and len(got_depth) >= len(depths))
     finally:

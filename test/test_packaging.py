@@ -39,7 +39,40 @@ def test_package_xml_parses():
     assert root.findtext("license") == "Apache-2.0"
     exec_deps = {e.text for e in root.findall("exec_depend")}
     assert {"rclpy", "std_msgs", "sensor_msgs", "nav_msgs", "geometry_msgs",
-            "rosgraph_msgs", "std_srvs", "diagnostic_msgs"} <= exec_deps
+            "rosgraph_msgs", "std_srvs", "diagnostic_msgs",
+            "rcl_interfaces", "ament_index_python", "launch", "launch_ros"} <= exec_deps
+    maintainer = root.find("maintainer")
+    assert maintainer.text == "glider_sim developers"
+    assert "example.com" not in maintainer.get("email") and "@" in maintainer.get("email")
+
+
+def _setup_nodes():
+    """setup.py's NODES: the console_scripts entry points of the nodes."""
+    import ast
+    tree = ast.parse((REPO / "setup.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "NODES":
+            return ast.literal_eval(node.value)
+    raise AssertionError("setup.py has no NODES")
+
+
+def test_every_node_is_a_console_script_and_its_ros2_run_file_is_made_from_it():
+    """The installed lib/glider_sim/ (what `ros2 run` finds) holds one script per entry point, each
+    calling that entry point's function; the console_scripts list has them all (make install)."""
+    from importlib.metadata import entry_points
+    nodes = dict(spec.replace(" ", "").split("=") for spec in _setup_nodes())
+    assert {"dynamics_node", "mission_node", "schedule_node", "recorder_node", "bag_player", "pump_node",
+            "battery_node", "wingtip_node", "roll_mass_node", "rudder_node"} == set(nodes)
+    scripts = {e.name: e.value for e in entry_points(group="console_scripts") if e.name in nodes}
+    assert scripts == nodes
+    lib = Path(sys.prefix) / "lib/glider_sim"
+    assert {p.name for p in lib.iterdir()} == set(nodes)
+    assert not (REPO / "ros2_executables").exists()                # nothing kept by hand
+    for name, target in nodes.items():
+        module, function = target.split(":")
+        text = (lib / name).read_text()
+        assert text.startswith("#!/usr/bin/env python3\n") and os.access(lib / name, os.X_OK)
+        assert f"from {module} import {function}\n" in text and f"sys.exit({function}())" in text
 
 
 def test_requirements_exactly_pinned():
