@@ -45,7 +45,7 @@ def test_every_parameter_of_every_node_has_a_description_a_type_and_its_range(tm
     from glider_msgs_py.bag import BagWriter
     from glider_sim.lockstep import MAX_WINDOW_TICKS
     domain = 64
-    bag = tmp_path / "tiny"                 # one message on a hidden topic (the recorder skips it): the player waits
+    bag = tmp_path / "tiny"          # one message on a hidden topic (unrecorded): the player waits
     writer = BagWriter(bag)
     writer.add_topic("/_unheard", "std_msgs/msg/Float64")
     writer.write("/_unheard", serialize_message(Float64()), 0)
