@@ -84,7 +84,8 @@ class SimulatedVehicle:
         return self.node.resolve_topic_name(self.topic(name))
 
     def key(self, actuator: str) -> str:
-        """The protocol's name of an actuator: 'pump', or 'glider1/pump' in a fleet."""
+        """The protocol's name of an actuator: its vehicle's namespace and its name ('glider/pump',
+        'glider1/pump' in a fleet), as the actuator's node is named ('glider/pump_node')."""
         return self.prefix + actuator
 
     def _on_joints(self, msg: JointState) -> None:

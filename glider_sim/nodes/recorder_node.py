@@ -193,8 +193,8 @@ class RecorderNode(Node):
         self._publish_matched()
 
     def _publish_matched(self) -> None:
-        """How many writers each reader has matched, on the reader's side (the graph lists a writer
-        as soon as either side has seen it): on change."""
+        """How many writers each reader has matched, on the reader's side (a writer that has matched
+        the reader may not be matched by it yet): published on change."""
         matched = {topic: sub.get_publisher_count() for topic, sub in self._subs.items()}
         if matched != self._matched:
             self._matched = matched
@@ -305,7 +305,7 @@ def take_raw(sub):
     rclpy's public API delivers messages only through an executor's callbacks, one call per message;
     recording takes them in batches from a node no executor spins, so this calls the take that
     rclpy's own executor and rclpy.wait_for_message make: `Subscription.handle.take_message(msg_type,
-    raw)`. It is not a documented API: test_recorder_ros checks that it still takes a raw message and
+    raw)`. It is not a documented API: test_ros_idioms checks that it still takes a raw message and
     its source timestamp, and fails if rclpy changes it."""
     with sub.handle:
         while True:
