@@ -13,6 +13,7 @@ import pytest
 from glider_control.slocum.reader import ddmm_to_deg, read_mission
 from glider_control.slocum.replay import inflections, metrics
 from glider_control.slocum.run import SlocumRun, Start
+from glider_sim.gap.flight_model import FlightParams
 from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -110,3 +111,40 @@ def test_replay_of_comet_156_against_the_real_file(tmp_path):
     mine = metrics({k: np.array(v) for k, v in col.items()},
                    ([], [], []))                                            # the same analysis on the CSV
     assert mine["turns"] == sim["turns"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not COMET.is_dir(), reason="comet 2019 data not present")
+def test_held_out_replay_of_156_with_the_trim_of_034(tmp_path):
+    """The hindcast of nsb3 on 222-02-156 flown with the trim estimated on another segment, 218-00-034
+    (`--trim-from`), so nothing is fitted on the file it is compared with. Checked against the issue's
+    targets that this replay meets: inflection depths within 2 m, dive half cycles and time underwater
+    within 5 %, surfacing error at most 10 % of the distance made good."""
+    out = tmp_path / "156"
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                           str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
+                           str(COMET / "dbd" / "comet-2019-222-02-156.[de]bd"), "--trim-from",
+                           str(COMET / "dbd" / "comet-2019-218-00-034.[de]bd"), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    res = json.loads((out / "comparison.json").read_text())
+    real, sim = res["real"], res["sim"]
+    assert res["trim_from"].endswith("218-00-034.[de]bd")
+    # the trim of 034 is written into the vehicle: its drag is not the shipped vehicle's
+    assert res["trim"]["K_D0"] != pytest.approx(FlightParams.of(load_vehicle(G2)).K_D0, rel=0.01)
+    assert abs(sim["bottom_m"] - real["bottom_m"]) < 2.0
+    assert abs(sim["top_m"] - real["top_m"]) < 2.0
+    assert abs(sim["dive_s"] / real["dive_s"] - 1) < 0.05
+    assert abs(sim["underwater_s"] / real["underwater_s"] - 1) < 0.05
+    assert res["surfacing_error_fraction"] <= 0.10
+
+
+def test_trim_from_a_missing_file_is_refused_naming_it(tmp_path):
+    """--trim-from files that do not exist stop the run with exit code 2 and an error that names them."""
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                           str(DATA / "missions" / "small.mi"), "--start-lat", "54.3", "--start-lon", "7.4",
+                           "--start-time", "2019-08-21T13:54:06Z", "--hours", "0.1",
+                           "--trim-from", str(tmp_path / "nothing-*.[de]bd"), "--out", str(tmp_path / "o")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "nothing-" in proc.stderr

@@ -33,6 +33,10 @@ def add_arguments(p) -> None:
     p.add_argument("--case", choices=("hindcast", "forecast"), default="hindcast",
                    help="--replay: the sea current is the segment's own estimate (hindcast) or the one the "
                         "glider had at its start (forecast)")
+    p.add_argument("--trim-from", metavar="DBD", help="estimate the vehicle's trim (neutral volume, K_D0, "
+                   "battery neutral; glider_sim.gap.flight_model.estimate_trim) on these real files and fly "
+                   "with it (e.g. another segment's 'dbd/comet-2019-218-00-034.[de]bd', for a held-out "
+                   "hindcast)")
 
 
 def _epoch(iso: str) -> float:
@@ -47,6 +51,10 @@ def run(args) -> int:
     vehicle_path = Path(args.vehicle)
     vehicle = load_vehicle(vehicle_path if vehicle_path.exists()
                            else config_path(f"vehicles/{vehicle_path.name}"))
+    trim = None
+    if args.trim_from:
+        vehicle, trim = trimmed_vehicle(vehicle, args.trim_from)
+        print(f"trim from {args.trim_from}: " + ", ".join(f"{k} {v:.6g}" for k, v in trim.items()))
     try:
         mission = read_mission(args.slocum)
     except MissionError as exc:
@@ -82,11 +90,21 @@ def run(args) -> int:
         keys = ("t0", "lat", "lon", "current", "water_v", "water_depth_m", "initial_wpt",
                 "cycle_start", "avg_speed")
         result.update({"segment": args.replay, "case": args.case, "mission": args.slocum,
-                       "start": {k: getattr(start, k) for k in keys}})
+                       "start": {k: getattr(start, k) for k in keys},
+                       "trim_from": args.trim_from, "trim": trim})
         (out / "comparison.json").write_text(json.dumps(result, indent=1, default=float))
         (out / "comparison.md").write_text(table_md([(Path(args.replay).name, result)]))
         print((out / "comparison.md").read_text())
     return 0
+
+
+def trimmed_vehicle(vehicle, pattern: str):
+    """`vehicle` with the trim estimated on the real files `pattern` written in (Trim.apply), and the
+    trim's values (CALIBRATABLE names)."""
+    from glider_sim.gap.data import load_measured
+    from glider_sim.gap.flight_model import estimate_trim
+    trim = estimate_trim(load_measured(pattern, vehicle), vehicle)
+    return trim.apply(vehicle), {k: float(v) for k, v in trim.values.items()}
 
 
 def _row_text(name, res) -> list[str]:

@@ -1,5 +1,6 @@
 """Fly the comet 2019 missions on their real segments (hindcast and forecast cases) with
 `glider-sim mission --slocum ... --replay`, and write docs/slocum_missions/comparison.md and the plots.
+The held-out hindcasts fly with the trim estimated on another segment (`--trim-from`, CALIBRATIONS).
 
     .venv/bin/python docs/slocum_missions/scripts/compare_comet.py [--data /work/shared/data/slocum/comet2019]
 """
@@ -13,6 +14,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent
 ROOT = HERE.parent.parent
 SEGMENTS = [("222-02-154", "nsb3"), ("222-02-156", "nsb3"), ("218-00-034", "spiral")]
+MISSION = dict(SEGMENTS)
+# the segment the trim is estimated on -> the segments flown with it (never the same one)
+CALIBRATIONS = {"218-00-034": ("222-02-154", "222-02-156"), "222-02-154": ("222-02-156", "218-00-034")}
 
 
 def main() -> int:
@@ -23,15 +27,26 @@ def main() -> int:
     sys.path.insert(0, str(ROOT))
     from glider_control.slocum.cli import table_md
     results = {}
+
+    def fly(seg, case, out, trim_from=None):
+        mission = MISSION[seg]
+        cmd = [sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+               str(data / mission / "missions" / f"{mission}.mi"), "--replay",
+               str(data / "dbd" / f"comet-2019-{seg}.[de]bd"), "--case", case, "--out", str(out)]
+        if trim_from:
+            cmd += ["--trim-from", str(data / "dbd" / f"comet-2019-{trim_from}.[de]bd")]
+        subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+        return json.loads((out / "comparison.json").read_text())
+
     with tempfile.TemporaryDirectory() as tmp:
+        for calib, flown in CALIBRATIONS.items():
+            for seg in flown:
+                out = Path(tmp) / f"{seg}-{calib}"
+                results[(seg, f"hindcast, trim from {calib}")] = fly(seg, "hindcast", out, calib)
         for seg, mission in SEGMENTS:
             for case in ("hindcast", "forecast"):
                 out = Path(tmp) / f"{seg}-{case}"
-                cmd = [sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
-                       str(data / mission / "missions" / f"{mission}.mi"), "--replay",
-                       str(data / "dbd" / f"comet-2019-{seg}.[de]bd"), "--case", case, "--out", str(out)]
-                subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
-                results[(seg, case)] = json.loads((out / "comparison.json").read_text())
+                results[(seg, case)] = fly(seg, case, out)
                 if case == "hindcast":
                     for png in ("depth_profile.png", "plan_view.png"):
                         (HERE / f"{seg}_{png}").write_bytes((out / png).read_bytes())
@@ -40,6 +55,13 @@ def main() -> int:
     for case in ("hindcast", "forecast"):
         lines.append(f"\n## {case}\n")
         lines.append(table_md([(f"{seg} ({m})", results[(seg, case)]) for seg, m in SEGMENTS]))
+    for calib, flown in CALIBRATIONS.items():
+        case = f"hindcast, trim from {calib}"
+        trim = results[(flown[0], case)]["trim"]
+        lines.append(f"\n## {case} (held out)\n")
+        lines.append(f"Trim estimated on {calib}: neutral volume {trim['neutral_volume_m3']:.6f} m³, K_D0 "
+                     f"{trim['K_D0']:.3f}, battery neutral {trim['battery_neutral_position_m']:.5f} m.\n")
+        lines.append(table_md([(f"{seg} ({MISSION[seg]})", results[(seg, case)]) for seg in flown]))
     lines.append("\n## start state read from each file\n")
     for seg, _ in SEGMENTS:
         st = results[(seg, "hindcast")]["start"]
