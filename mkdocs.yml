@@ -54,7 +54,9 @@ nav:
   - The engine: engine.md
   - Mission controllers: mission.md
   - Slocum mission files: slocum_missions.md
-  - The ROS 2 graph: ros_graph.md
+  - The ROS 2 graph:
+      - The graph: ros_graph.md
+      - ROS 2 idioms: ros_idioms.md
   - Model-gap workflow:
       - The workflow: gap.md
       - A new deployment: deployment_calibration.md
