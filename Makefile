@@ -18,6 +18,7 @@ VPIP     := $(VPY) -m pip
 PIP_QUIET ?= -qq
 REQ_STAMP := $(VENV)/.req-stamp
 DOCS_STAMP := $(VENV)/.docs-req-stamp
+PEER_STAMP := $(VENV)/.bench-req-stamp
 PYTEST   := $(VPY) -m pytest -q
 XDIST    ?= -n 2
 PYTEST_ARGS ?=
@@ -30,7 +31,7 @@ RUN_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
            AMENT_PREFIX_PATH=$(abspath $(VENV)) \
            NUMBA_CACHE_DIR=$(abspath $(VENV))/numba-cache
 
-.PHONY: venv install test test-fast docs docs-deps demo bench clean
+.PHONY: venv install test test-fast docs docs-deps peer-deps demo bench clean
 
 venv: $(REQ_STAMP)
 
@@ -57,12 +58,20 @@ $(DOCS_STAMP): requirements-docs.txt | $(VPY)
 
 docs-deps: $(DOCS_STAMP)
 
+# The peers (gliderflight): the bench measures beside them, and tests compare with them.
+$(PEER_STAMP): requirements-bench.txt | $(VPY)
+	@echo ">> installing requirements-bench.txt into $(VENV)"
+	$(VPIP) install $(PIP_QUIET) -r requirements-bench.txt
+	@touch $@
+
+peer-deps: $(PEER_STAMP)
+
 docs: install docs-deps
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -q
 
 # Two pytest runs, one verdict: any exit code other than 0 and 5 fails with that code; 5 (the run selected
 # no test) is reported, and fails the whole when the other run selected none either.
-test: install docs-deps
+test: install docs-deps peer-deps
 	$(VENV)/bin/ruff check .
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -q
 	@$(RUN_ENV) $(PYTEST) $(XDIST) -m "not ros" $(PYTEST_ARGS) test; a=$$?; \
@@ -72,15 +81,14 @@ test: install docs-deps
 	[ $$b -ne 5 ] || echo ">> the ROS run selected no test"; \
 	if [ $$a -eq 5 ] && [ $$b -eq 5 ]; then exit 5; fi
 
-test-fast: install
+test-fast: install peer-deps
 	$(VENV)/bin/ruff check .
 	$(RUN_ENV) $(PYTEST) $(XDIST) -m "not slow and not ros" $(PYTEST_ARGS) test
 
 demo: install
 	$(RUN_ENV) $(VENV)/bin/glider-sim demo
 
-bench: install
-	$(VPIP) install $(PIP_QUIET) -r requirements-bench.txt
+bench: install peer-deps
 	$(RUN_ENV) $(VPY) bench/run_bench.py $(BENCH_ARGS)
 
 clean:

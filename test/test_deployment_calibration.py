@@ -23,7 +23,7 @@ from glider_sim.vehicle import load_vehicle
 ROOT = Path(__file__).resolve().parent.parent
 G2 = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"
 _CANDIDATES = [Path(os.environ["GLIDER_SIM_SHARED"])] if "GLIDER_SIM_SHARED" in os.environ else []
-_CANDIDATES += [ROOT.parent / "shared", Path("/work/shared")]
+_CANDIDATES += [ROOT.parent / "shared"]
 SLOCUM = next((c / "data" / "slocum" for c in _CANDIDATES if (c / "data" / "slocum").is_dir()),
               _CANDIDATES[-1] / "data" / "slocum")
 COMET = SLOCUM / "comet2019"

@@ -20,7 +20,8 @@ from glider_sim.gap.data import load_measured
 from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
-SLOCUM = Path("/work/shared/data/slocum")
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+SLOCUM = SHARED / "data" / "slocum"
 COMET = SLOCUM / "comet2019" / "dbd"
 G2 = load_vehicle(ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml")
 CD0_PER_K = 1.0 / (0.5 * 1024.0 * 0.1)         # the G2's K = ½ ρ_ref S C with ρ_ref 1024, S 0.1 m²

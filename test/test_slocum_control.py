@@ -1,6 +1,7 @@
 """The Slocum layered control on synthetic glider variables (no engine): priorities per axis, the
 behaviour states and start_when enums, the yo's stops, the surfacing sequence, the current correction."""
 import math
+import os
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,8 @@ from glider_control.slocum.reader import read_mission
 
 DATA = Path(__file__).parent / "data" / "slocum"
 T0 = 1.5e9
-COMET = Path("/work/shared/data/slocum/comet2019")
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+COMET = SHARED / "data" / "slocum" / "comet2019"
 needs_comet = pytest.mark.skipif(not COMET.is_dir(), reason="comet 2019 missions not present")
 LIMITS = {"c_ballast_pumped": (-233.0, 233.0), "c_battpos": (-1.21, 1.21)}
 

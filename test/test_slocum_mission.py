@@ -3,6 +3,7 @@ in the loop, the dbd-named table and plots, and the hindcast replay of a real co
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +20,8 @@ from glider_sim.vehicle import load_vehicle
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "test" / "data" / "slocum"
 G2 = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"
-COMET = Path("/work/shared/data/slocum/comet2019")
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+COMET = SHARED / "data" / "slocum" / "comet2019"
 T0 = 1566395646.0                                        # 2019-08-21 13:54:06 UTC
 REQUIRED = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_heading", "m_ballast_pumped",
             "c_ballast_pumped", "m_battpos", "c_battpos", "m_fin", "c_fin", "m_lat", "m_lon", "m_gps_lat",

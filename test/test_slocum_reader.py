@@ -1,5 +1,6 @@
 """The Slocum mission-file reader: the shipped comet 2019 missions parse as written, and every kind of
 file the emulation cannot fly is refused with an error naming the file, the line and the field."""
+import os
 from pathlib import Path
 
 import pytest
@@ -7,7 +8,8 @@ import pytest
 from glider_control.slocum.reader import MissionError, ddmm_to_deg, deg_to_ddmm, read_mission
 
 DATA = Path(__file__).parent / "data" / "slocum"
-COMET = Path("/work/shared/data/slocum/comet2019")
+SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
+COMET = SHARED / "data" / "slocum" / "comet2019"
 
 
 def test_small_mission_reads_mi_and_ma_files():

@@ -27,7 +27,7 @@ from glider_sim.gap import flight_model as fm
 from glider_sim.gap.data import load_measured
 from glider_sim.vehicle import config_path, load_vehicle
 
-DATA = Path("/work/shared/data/slocum")
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "slocum"   # ../shared beside the repo
 COMET = DATA / "comet2019" / "dbd"
 OUT = Path(__file__).resolve().parent / "validation.md"
 VEHICLE = load_vehicle(config_path("vehicles/slocum_g2_shallow.yaml"))
