@@ -12,12 +12,14 @@ import yaml
 
 from glider_sim.cli import main as gap_main
 from glider_sim.config import ConfigError
-from glider_sim.gap.calibrate import CONFLICT_Z, select_identifiable, start_point, widened_sd
+from glider_sim.gap import report
+from glider_sim.gap.calibrate import CONFLICT_Z, given_estimate, select_identifiable, start_point, widened_sd
 from glider_sim.gap.cli import EXIT_DOES_NOT_FLY
 from glider_sim.gap.data import load_measured
 from glider_sim.gap.flight_check import measured_depth_rate
-from glider_sim.gap.workflow import run_gap, updated_vehicle_raw
-from glider_sim.priors import override_sd
+from glider_sim.gap.segment import segment
+from glider_sim.gap.workflow import TRIM_HOURS, pilot_trim, run_gap, updated_vehicle_raw
+from glider_sim.priors import Prior, override_sd
 from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -159,3 +161,56 @@ def test_a_reballast_is_found_and_the_trim_change_recovered(tight):
         assert rej["prior_sd"] == 1e-4 and rej["widened_sd"] > 5e-4 and rej["distance"] > CONFLICT_Z
     assert r["flies"] is True
     assert {n["name"] for n in r["named_effects"]} <= {"ocean_current"}
+
+
+def test_a_trim_estimate_is_tested_against_its_prior_as_the_data_estimate_is():
+    """given_estimate applies data_estimate's distance |z| / √(1 + s²) to an estimate made outside the fit:
+    a precise estimate 5 prior sd away is a conflict, the same estimate with 10 prior sd of its own is not."""
+    p = Prior(0.0716, 1e-4, "normal", "test")
+    sharp = given_estimate(p, 0.0716 + 5e-4, 1e-5)
+    assert sharp["z_data"] == pytest.approx(5.0) and sharp["sd_data"] == pytest.approx(0.1)
+    assert sharp["distance"] == pytest.approx(5.0 / math.sqrt(1.01)) and sharp["distance"] > CONFLICT_Z
+    assert given_estimate(p, 0.0716 + 5e-4, 1e-3)["distance"] == pytest.approx(5.0 / math.sqrt(101.0))
+    lognormal = Prior(8.7, 0.25, "lognormal", "test")
+    assert given_estimate(lognormal, 8.7 * math.exp(0.5), 1e-3)["z_data"] == pytest.approx(2.0)
+
+
+@needs_comet
+def test_the_pilot_trim_comes_from_the_first_dives_and_finds_a_reballast():
+    """workflow.pilot_trim takes the steady rows of the first TRIM_HOURS only; on the comet 154 yos in
+    water 18 kg/m³ lighter its neutral volume moves by the physics value m/ρ2 − m/ρ1 within 10 %."""
+    v = load_vehicle(G2)
+    m = load_measured(SEG154, v, COMET / "cac")
+    e = pilot_trim(m, v, segment(m))
+    assert not e["whole_record"] and 0.5 < e["hours"] <= TRIM_HOURS and e["dives"] >= 3 and e["climbs"] >= 3
+    assert {"neutral_volume_m3", "battery_neutral_position_m", "K_D0"} <= set(e["start"])
+    assert abs(e["values"]["neutral_volume_m3"] - PEER_VG_154) < 10 * e["stderr"]["neutral_volume_m3"]
+    m2, rho = _reballasted(v, 18.0)
+    e2 = pilot_trim(m2, v, segment(m2))
+    physics = v.total_mass / (rho - 18.0) - v.total_mass / rho
+    found = e2["values"]["neutral_volume_m3"] - e["values"]["neutral_volume_m3"]
+    assert abs(found / physics - 1.0) < 0.10, (found, physics)
+
+
+@pytest.mark.slow
+@needs_comet
+def test_a_reballast_through_the_workflow_starts_from_the_trim_of_the_first_dives(tmp_path):
+    """The comet 154 yos in water 18 kg/m³ lighter, `--calibrate auto` from the class priors: the
+    calibration starts from the trim of the first hour, recovers the ballast change m/ρ2 − m/ρ1 (from
+    glidertrim's Vg on the unchanged file) within 10 %, the model flies, nothing but the ocean current is
+    named, and the --json summary and vehicle_updated.yaml's deployment block carry the trim estimate."""
+    v = load_vehicle(G2)
+    m, rho = _reballasted(v, 18.0)
+    r = run_gap(m, v, "auto")
+    cal = r["calibration"]
+    e = cal["trim_estimate"]
+    assert cal["start"]["neutral_volume_m3"] == e["values"]["neutral_volume_m3"] and e["dives"] >= 3
+    physics = v.total_mass / (rho - 18.0) - v.total_mass / rho
+    found = cal["values"]["neutral_volume_m3"] - PEER_VG_154
+    assert abs(found / physics - 1.0) < 0.10, (found, physics)
+    assert r["flies"] is True
+    assert {n["name"] for n in r["named_effects"]} <= {"ocean_current"}, r["verdict"]
+    out = report.write(r, tmp_path / "o")
+    assert out["calibration"]["trim_estimate"]["rows"] == e["rows"]
+    dep = yaml.safe_load((tmp_path / "o" / "vehicle_updated.yaml").read_text())["deployment"]
+    assert dep["trim_estimate"]["values"] == pytest.approx(e["values"])

@@ -192,6 +192,16 @@ def start_point(vehicle, m, todo: list, priors: dict, trim: dict | None) -> dict
     return start
 
 
+def given_estimate(prior, value: float, sd: float) -> dict:
+    """The conflict test of data_estimate for an estimate made outside the MAP objective (the trim estimate
+    of the deployment's steady rows, with its standard error): z and s in units of `prior`, the same
+    distance d = |z| / √(1 + s²) (Evans & Moshonov 2006, §3). Costs no model evaluation."""
+    z = prior.z(value)
+    s = abs(prior.z(value + sd) - z) if sd > 0 and math.isfinite(sd) else math.inf
+    d = abs(z) / math.sqrt(1.0 + s * s) if math.isfinite(s) else 0.0
+    return {"z_data": z, "sd_data": s, "distance": d, "value": float(value)}
+
+
 def _z_start(names: list, priors: dict, start: dict) -> np.ndarray:
     """Start values in prior units, within 0.95 Z_LIMIT (a start beyond is a conflict the check finds)."""
     return np.array([float(np.clip(priors[n].z(start[n]), -0.95 * Z_LIMIT, 0.95 * Z_LIMIT)) if n in start
@@ -246,12 +256,14 @@ def _reject(conflicts: dict, priors: dict, rejected: dict) -> list:
 
 
 def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False,
-              trim: dict | None = None) -> dict:
+              trim: dict | None = None, trim_sd: dict | None = None) -> dict:
     """MAP calibration of `names` (see the module docstring) from the deployment's `trim` ({parameter:
     value}, the start point; see start_point), with prior–data conflict checks (data_estimate; a prior the
     data reject, distance > CONFLICT_Z, is widened by widened_sd and its parameter always fitted):
     1. the TRIM parameters, each given the others at the start (the trim is what a new deployment changes,
-       and a tight trim prior would otherwise make the other parameters absorb its error);
+       and a tight trim prior would otherwise make the other parameters absorb its error); a trim value
+       given with its standard error in `trim_sd` (a trim estimate of the data) is tested as it is
+       (given_estimate), without a fit of its own;
     2. the MAP fit;
     3. every parameter given the others at the MAP; if any is rejected, the MAP fit again from there.
     Sets ev.calibration to the result and returns {values, prior (the class priors, unchanged),
@@ -264,11 +276,13 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     todo, held_unmeasured = candidates(vehicle, ctx.m, names)
     class_priors = {n: vehicle.priors[n] for n in todo + list(held_unmeasured)}
     start = start_point(vehicle, ctx.m, todo, class_priors, trim)
-    hold_at = {n: v for n, v in (trim or {}).items() if n in todo}
+    hold_at = {n: v for n, v in (trim or {}).items() if n in todo and n in TRIM}   # others: a start only
     search = Search(ev, floors)
     priors, rejected = dict(class_priors), {}
     at_start = {**{n: class_priors[n].value for n in todo}, **start}
-    first = {n: data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
+    sds = {n: float(v) for n, v in (trim_sd or {}).items() if n in start}
+    first = {n: given_estimate(priors[n], start[n], sds[n]) if n in sds
+             else data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
     start = {**start, **{n: first[n]["value"] for n in _reject(first, priors, rejected)}}
     r = _map_fit(ev, search, todo, priors, start, hold_at, set(rejected), show_progress)
     at_map = {**{n: priors[n].value for n in todo}, **r["held_at"], **r["fit"].values(r["z"])}

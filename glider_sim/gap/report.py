@@ -236,10 +236,22 @@ def rejected_lines(cal: dict) -> list[str]:
     return out
 
 
+def trim_estimate_line(cal: dict) -> list[str]:
+    """The trim the calibration started from when the workflow estimated it (workflow.pilot_trim)."""
+    e = cal.get("trim_estimate")
+    if not e:
+        return []
+    where = "the whole record" if e["whole_record"] else f"the first {e['hours']:.2f} h"
+    return [f"trim estimated on {where} ({e['rows']} steady rows, {e['dives']} dives, {e['climbs']} climbs; "
+            "the pitch fit and vertical-velocity balance of flight_model.estimate_trim): "
+            + ", ".join(f"{n} {_fmt(v)} ± {_fmt(e['stderr'][n])}" for n, v in e["values"].items())
+            + "; the calibration starts from " + ", ".join(e["start"])]
+
+
 def calibration_lines(cal: dict) -> list[str]:
     """One line per calibrated parameter: prior -> posterior ± sd, or why it is held at its prior; first
     the priors the data rejected and the deployment's trim."""
-    out = rejected_lines(cal)
+    out = trim_estimate_line(cal) + rejected_lines(cal)
     if cal.get("trim"):
         out.append("trim of this deployment: " + ", ".join(f"{n} {_fmt(v)}" for n, v in cal["trim"].items()))
     for name in cal["values"]:
@@ -260,6 +272,7 @@ def calibration_table(cal: dict, vehicle) -> list[str]:
     L = ["## Calibration (`--calibrate`, MAP with the vehicle's priors)", ""]
     rej = rejected_lines(cal)
     L += ([f"- {line}" for line in rej] + [""]) if rej else ["The data reject none of the priors.", ""]
+    L += [line + "." for line in trim_estimate_line(cal)] + ([""] if cal.get("trim_estimate") else [])
     if cal.get("trim"):
         L += ["Trim of this deployment (written under `deployment:` in vehicle_updated.yaml; the priors stay "
               "the class's): " + ", ".join(f"{n} {_fmt(v)}" for n, v in cal["trim"].items()), ""]

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..actuators import ACTUATOR_COLUMNS
+from ..config import ConfigError
 from ..priors import CALIBRATABLE, keep_class_priors, write_calibration
 from ..vehicle import Vehicle
 from . import flight_check
@@ -18,6 +19,7 @@ from . import hindcast as hc
 from .calibrate import calibrate, parse_calibrate
 from .cost import verdict_note
 from .data import Measured, load_measured
+from .flight_model import estimate_trim
 from .locate import locate, residual_shape
 from .search import (
     AMBIGUITY_COS,
@@ -39,6 +41,7 @@ from .search import (
 from .segment import segment
 
 MAX_EFFECTS = 4
+TRIM_HOURS = 1.0          # the trim is estimated on the record's first hour (a pilot trims on first dives)
 SCREEN_KEEP = 3           # candidates fully fitted per round, after screening
 
 
@@ -73,7 +76,13 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     res_input = ev.residuals({}, full=True)
     run_input = ev.last_full_run
     spread_before = input_history_spread(ev, {})
-    calibration = calibrate(ev, names, noise_floor(ctx), show_progress, trim)        # 3. calibrate
+    estimated = pilot_trim(m, vehicle, seg) if names and trim is None else None
+    if estimated:
+        trim = {n: estimated["values"][n] for n in estimated["start"]}
+    calibration = calibrate(ev, names, noise_floor(ctx), show_progress, trim,     # 3. calibrate
+                            estimated["stderr"] if estimated else None)
+    if estimated and calibration:
+        calibration["trim_estimate"] = estimated
     # the floor's high-frequency part comes from the baseline the search starts from
     res_cal = ev.residuals({}, full=True) if names else res_input
     run_cal = ev.last_full_run if names else run_input
@@ -131,6 +140,35 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
         "_table_before": hc.hindcast_table(ctx, run_input, hc.model_spec(vehicle, {})),
         "_table_after": hc.hindcast_table(ctx, run_after, ev.spec(found.effects)),
     }
+
+
+def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
+    """The deployment's trim as a pilot finds it from the first dives: flight_model.estimate_trim on the
+    steady dive and climb rows of the record's first TRIM_HOURS (the whole record if those hold too few).
+    Returns its values and standard errors, the values the calibration starts from (`start`: the ones
+    with a prior in the vehicle file, so calibratable here), the pitch fit and the rows and dives used;
+    None if the record has no steady dives and climbs at all."""
+    first = m.t <= m.t[0] + 3600.0 * TRIM_HOURS
+    for rows in (first, None):
+        try:
+            t = estimate_trim(m, vehicle, rows=rows)
+            break
+        except ConfigError:
+            continue
+    else:
+        return None
+    legs = {p: int(np.count_nonzero(np.diff((t.pitch_rows & (seg.phase == p)).astype(int), prepend=0) == 1))
+            for p in ("dive", "climb")}
+    used = m.t[t.pitch_rows]
+    def floats(d):
+        return {k: float(v) for k, v in d.items()}
+    return {"values": floats(t.values), "stderr": floats(t.stderr),
+            "start": [n for n in t.values if n in vehicle.priors],
+            "pitch_fit": floats(t.pitch_fit), "pitch_stderr": floats(t.pitch_stderr),
+            "t2_fitted": bool(t.t2_fitted), "rows": int(t.pitch_rows.sum()),
+            "dives": legs["dive"], "climbs": legs["climb"], "hours": float((used[-1] - m.t[0]) / 3600.0),
+            "whole_record": rows is None, "density_kgm3": float(t.density_kgm3),
+            "w_rms_mps": float(t.w_rms_mps), "pitch_rms_deg": float(t.pitch_rms_deg)}
 
 
 def covered(vehicle: Vehicle, calibration: dict) -> dict:
@@ -335,6 +373,9 @@ def updated_vehicle_raw(vehicle: Vehicle, effects: dict, calibration: dict, sour
     if calibration:
         raw["deployment"] = {
             "data": str(source), "flies": bool(flies), "trim": dict(calibration["trim"]),
+            **({"trim_estimate": {k: calibration["trim_estimate"][k] for k in ("values", "stderr", "rows",
+                                                                               "dives", "climbs", "hours")}}
+               if "trim_estimate" in calibration else {}),
             "calibrated": {n: {"value": calibration["values"][n], "sd": calibration["posterior_sd"][n]}
                            for n in calibration["fitted"]},
             "held": sorted(calibration["held"]),
