@@ -40,6 +40,7 @@ EXCLUDED_CHANNELS = ("position",)   # the current is not calibrated: the search 
 CONFLICT_Z = 3.0          # the data reject a prior when their estimate lies beyond 3 combined sd of it
 WIDE_FACTOR = 10.0        # the data's estimate of a parameter: fitted under its prior made this much wider
 DATA_NFEV = 12            # ... with at most this many evaluations (one parameter)
+SCREEN_Z = 0.5 * CONFLICT_Z   # the linear screen's distance beyond which the conflict is fitted exactly
 WIDEN_MAX = 100.0         # a rejected prior is widened at most this much
 TRIM = ("neutral_volume_m3", "battery_neutral_position_m", "cg_y_mm")   # set per deployment, not per class
 
@@ -169,6 +170,27 @@ def data_estimate(ev: Evaluator, search: Search, name: str, values: dict, prior)
             "value": theta}
 
 
+def screened_estimates(ev: Evaluator, search: Search, names: list, values: dict, priors: dict) -> dict:
+    """data_estimate of every parameter in `names` linearised at `values`: one forward-difference data
+    Jacobian J (len(names) + 2 evaluations instead of a fit each), and per parameter the Gauss-Newton step
+    of its fit alone under the widened prior, δ = −(J_j·f + z/W²)/(J_j·J_j + 1/W²) in prior sd (W =
+    WIDE_FACTOR), its data-only sd 1/√(J_j·J_j) and the same distance. A screen: the caller fits
+    exactly (data_estimate) any parameter the screen puts beyond SCREEN_Z."""
+    fit = MapFit(ev, search, names, {}, priors)
+    z = np.array([priors[n].z(values[n]) for n in names])
+    w = fit.weights(z)
+    f = fit.data(z, w)
+    J = fit.jacobian(z, w, f)
+    out = {}
+    for j, n in enumerate(names):
+        h = float(J[:, j] @ J[:, j])
+        zd = float(z[j] - (J[:, j] @ f + z[j] / WIDE_FACTOR ** 2) / (h + 1.0 / WIDE_FACTOR ** 2))
+        sd = 1.0 / math.sqrt(h) if h > 0 else math.inf
+        d = abs(zd) / math.sqrt(1.0 + sd * sd) if h > 0 else 0.0
+        out[n] = {"z_data": zd, "sd_data": sd, "distance": d, "value": priors[n].theta(zd), "screened": True}
+    return out
+
+
 def widened_sd(conflict: dict) -> float:
     """The factor on a rejected prior's sd: the evidence-maximising prior sd for one Gaussian estimate z
     with sd s, √(z² − s²) (type-II maximum likelihood, e.g. Gelman et al. 2013, BDA3 §5.4), at least 1,
@@ -265,7 +287,8 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
        given with its standard error in `trim_sd` (a trim estimate of the data) is tested as it is
        (given_estimate), without a fit of its own;
     2. the MAP fit;
-    3. every parameter given the others at the MAP; if any is rejected, the MAP fit again from there.
+    3. every parameter given the others at the MAP (screened_estimates, then data_estimate for those the
+       screen puts beyond SCREEN_Z); if any is rejected, the MAP fit again from there.
     Sets ev.calibration to the result and returns {values, prior (the class priors, unchanged),
     posterior_sd, fitted, held, correlations, at_bound, start, trim (the deployment's trim parameters after
     the fit), conflict (each parameter's distance at the MAP), rejected}."""
@@ -286,8 +309,10 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     start = {**start, **{n: first[n]["value"] for n in _reject(first, priors, rejected)}}
     r = _map_fit(ev, search, todo, priors, start, hold_at, set(rejected), show_progress)
     at_map = {**{n: priors[n].value for n in todo}, **r["held_at"], **r["fit"].values(r["z"])}
-    conflicts = {n: data_estimate(ev, search, n, at_map, priors[n])
-                 for n in progress(todo, "prior-data conflict", enabled=show_progress)}
+    conflicts = screened_estimates(ev, search, todo, at_map, priors)
+    conflicts.update({n: data_estimate(ev, search, n, at_map, priors[n])
+                      for n in progress([n for n in todo if conflicts[n]["distance"] > SCREEN_Z],
+                                        "prior-data conflict", enabled=show_progress)})
     again = _reject(conflicts, priors, rejected)
     if again:                # the MAP fit again, from there and the data's estimates of the rejected ones
         start_r = {**start, **at_map, **{n: conflicts[n]["value"] for n in again}}
@@ -319,4 +344,5 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
             "at_bound": at_bound, "start": start,
             "trim": {n: float(values[n]) for n in TRIM if n in values},
             "conflict": {n: c["distance"] for n, c in conflicts.items()}, "rejected": rejected,
+            "conflict_screened": sorted(n for n, c in conflicts.items() if c.get("screened")),
             "z": {n: float(z[i]) for i, n in enumerate(fitted)}}
