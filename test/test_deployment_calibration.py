@@ -183,6 +183,7 @@ def test_the_pilot_trim_comes_from_the_first_dives_and_finds_a_reballast():
     m = load_measured(SEG154, v, COMET / "cac")
     e = pilot_trim(m, v, segment(m))
     assert not e["whole_record"] and 0.5 < e["hours"] <= TRIM_HOURS and e["dives"] >= 3 and e["climbs"] >= 3
+    assert abs(e["dives"] - e["climbs"]) <= 1                 # yos: dives and climbs alternate
     assert {"neutral_volume_m3", "battery_neutral_position_m", "K_D0"} <= set(e["start"])
     assert abs(e["values"]["neutral_volume_m3"] - PEER_VG_154) < 10 * e["stderr"]["neutral_volume_m3"]
     m2, rho = _reballasted(v, 18.0)

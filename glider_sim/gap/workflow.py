@@ -157,8 +157,11 @@ def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
             continue
     else:
         return None
-    legs = {p: int(np.count_nonzero(np.diff((t.pitch_rows & (seg.phase == p)).astype(int), prepend=0) == 1))
-            for p in ("dive", "climb")}
+    legs = {}
+    for p in ("dive", "climb"):          # the dives (climbs) with at least one row used
+        phase = seg.phase == p
+        leg = np.cumsum(np.diff(phase.astype(int), prepend=0) == 1)
+        legs[p] = len(np.unique(leg[t.pitch_rows & phase]))
     used = m.t[t.pitch_rows]
     def floats(d):
         return {k: float(v) for k, v in d.items()}
