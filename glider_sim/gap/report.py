@@ -244,7 +244,7 @@ def trim_estimate_line(cal: dict) -> list[str]:
     where = "the whole record" if e["whole_record"] else f"the first {e['hours']:.2f} h"
     return [f"trim estimated on {where} ({e['rows']} steady rows, {e['dives']} dives, {e['climbs']} climbs; "
             "the pitch fit and vertical-velocity balance of flight_model.estimate_trim): "
-            + ", ".join(f"{n} {_fmt(v)} ± {_fmt(e['stderr'][n])}" for n, v in e["values"].items())
+            + ", ".join(f"{n} {v:.6g} ± {e['stderr'][n]:.2g}" for n, v in e["values"].items())
             + "; the calibration starts from " + ", ".join(e["start"])]
 
 
