@@ -40,6 +40,7 @@ EXCLUDED_CHANNELS = ("position",)   # the current is not calibrated: the search 
 CONFLICT_Z = 3.0          # the data reject a prior when their estimate lies beyond 3 combined sd of it
 WIDE_FACTOR = 10.0        # the data's estimate of a parameter: fitted under its prior made this much wider
 DATA_NFEV = 12            # ... with at most this many evaluations (one parameter)
+SCREEN_Z = 0.5 * CONFLICT_Z   # the linear screen's distance beyond which the conflict is fitted exactly
 WIDEN_MAX = 100.0         # a rejected prior is widened at most this much
 TRIM = ("neutral_volume_m3", "battery_neutral_position_m", "cg_y_mm")   # set per deployment, not per class
 
@@ -169,6 +170,27 @@ def data_estimate(ev: Evaluator, search: Search, name: str, values: dict, prior)
             "value": theta}
 
 
+def screened_estimates(ev: Evaluator, search: Search, names: list, values: dict, priors: dict) -> dict:
+    """data_estimate of every parameter in `names` linearised at `values`: one forward-difference data
+    Jacobian J (len(names) + 2 evaluations instead of a fit each), and per parameter the Gauss-Newton step
+    of its fit alone under the widened prior, δ = −(J_j·f + z/W²)/(J_j·J_j + 1/W²) in prior sd (W =
+    WIDE_FACTOR), its data-only sd 1/√(J_j·J_j) and the same distance. A screen: the caller fits
+    exactly (data_estimate) any parameter the screen puts beyond SCREEN_Z."""
+    fit = MapFit(ev, search, names, {}, priors)
+    z = np.array([priors[n].z(values[n]) for n in names])
+    w = fit.weights(z)
+    f = fit.data(z, w)
+    J = fit.jacobian(z, w, f)
+    out = {}
+    for j, n in enumerate(names):
+        h = float(J[:, j] @ J[:, j])
+        zd = float(z[j] - (J[:, j] @ f + z[j] / WIDE_FACTOR ** 2) / (h + 1.0 / WIDE_FACTOR ** 2))
+        sd = 1.0 / math.sqrt(h) if h > 0 else math.inf
+        d = abs(zd) / math.sqrt(1.0 + sd * sd) if h > 0 else 0.0
+        out[n] = {"z_data": zd, "sd_data": sd, "distance": d, "value": priors[n].theta(zd), "screened": True}
+    return out
+
+
 def widened_sd(conflict: dict) -> float:
     """The factor on a rejected prior's sd: the evidence-maximising prior sd for one Gaussian estimate z
     with sd s, √(z² − s²) (type-II maximum likelihood, e.g. Gelman et al. 2013, BDA3 §5.4), at least 1,
@@ -190,6 +212,16 @@ def start_point(vehicle, m, todo: list, priors: dict, trim: dict | None) -> dict
     if "neutral_volume_m3" in todo and "neutral_volume_m3" not in start and np.any(np.isfinite(rho)):
         start["neutral_volume_m3"] = vehicle.total_mass / float(np.nanmedian(rho))
     return start
+
+
+def given_estimate(prior, value: float, sd: float) -> dict:
+    """The conflict test of data_estimate for an estimate made outside the MAP objective (the trim estimate
+    of the deployment's steady rows, with its standard error): z and s in units of `prior`, the same
+    distance d = |z| / √(1 + s²) (Evans & Moshonov 2006, §3). Costs no model evaluation."""
+    z = prior.z(value)
+    s = abs(prior.z(value + sd) - z) if sd > 0 and math.isfinite(sd) else math.inf
+    d = abs(z) / math.sqrt(1.0 + s * s) if math.isfinite(s) else 0.0
+    return {"z_data": z, "sd_data": s, "distance": d, "value": float(value)}
 
 
 def _z_start(names: list, priors: dict, start: dict) -> np.ndarray:
@@ -246,14 +278,17 @@ def _reject(conflicts: dict, priors: dict, rejected: dict) -> list:
 
 
 def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = False,
-              trim: dict | None = None) -> dict:
+              trim: dict | None = None, trim_sd: dict | None = None) -> dict:
     """MAP calibration of `names` (see the module docstring) from the deployment's `trim` ({parameter:
     value}, the start point; see start_point), with prior–data conflict checks (data_estimate; a prior the
     data reject, distance > CONFLICT_Z, is widened by widened_sd and its parameter always fitted):
     1. the TRIM parameters, each given the others at the start (the trim is what a new deployment changes,
-       and a tight trim prior would otherwise make the other parameters absorb its error);
+       and a tight trim prior would otherwise make the other parameters absorb its error); a trim value
+       given with its standard error in `trim_sd` (a trim estimate of the data) is tested as it is
+       (given_estimate), without a fit of its own;
     2. the MAP fit;
-    3. every parameter given the others at the MAP; if any is rejected, the MAP fit again from there.
+    3. every parameter given the others at the MAP (screened_estimates, then data_estimate for those the
+       screen puts beyond SCREEN_Z); if any is rejected, the MAP fit again from there.
     Sets ev.calibration to the result and returns {values, prior (the class priors, unchanged),
     posterior_sd, fitted, held, correlations, at_bound, start, trim (the deployment's trim parameters after
     the fit), conflict (each parameter's distance at the MAP), rejected}."""
@@ -264,16 +299,20 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     todo, held_unmeasured = candidates(vehicle, ctx.m, names)
     class_priors = {n: vehicle.priors[n] for n in todo + list(held_unmeasured)}
     start = start_point(vehicle, ctx.m, todo, class_priors, trim)
-    hold_at = {n: v for n, v in (trim or {}).items() if n in todo}
+    hold_at = {n: v for n, v in (trim or {}).items() if n in todo and n in TRIM}   # others: a start only
     search = Search(ev, floors)
     priors, rejected = dict(class_priors), {}
     at_start = {**{n: class_priors[n].value for n in todo}, **start}
-    first = {n: data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
+    sds = {n: float(v) for n, v in (trim_sd or {}).items() if n in start}
+    first = {n: given_estimate(priors[n], start[n], sds[n]) if n in sds
+             else data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
     start = {**start, **{n: first[n]["value"] for n in _reject(first, priors, rejected)}}
     r = _map_fit(ev, search, todo, priors, start, hold_at, set(rejected), show_progress)
     at_map = {**{n: priors[n].value for n in todo}, **r["held_at"], **r["fit"].values(r["z"])}
-    conflicts = {n: data_estimate(ev, search, n, at_map, priors[n])
-                 for n in progress(todo, "prior-data conflict", enabled=show_progress)}
+    conflicts = screened_estimates(ev, search, todo, at_map, priors)
+    conflicts.update({n: data_estimate(ev, search, n, at_map, priors[n])
+                      for n in progress([n for n in todo if conflicts[n]["distance"] > SCREEN_Z],
+                                        "prior-data conflict", enabled=show_progress)})
     again = _reject(conflicts, priors, rejected)
     if again:                # the MAP fit again, from there and the data's estimates of the rejected ones
         start_r = {**start, **at_map, **{n: conflicts[n]["value"] for n in again}}
@@ -305,4 +344,5 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
             "at_bound": at_bound, "start": start,
             "trim": {n: float(values[n]) for n in TRIM if n in values},
             "conflict": {n: c["distance"] for n, c in conflicts.items()}, "rejected": rejected,
+            "conflict_screened": sorted(n for n, c in conflicts.items() if c.get("screened")),
             "z": {n: float(z[i]) for i, n in enumerate(fitted)}}
