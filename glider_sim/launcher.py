@@ -132,7 +132,8 @@ def vehicle_plan(scenario_path: Path, namespace: str = "", parameters: dict | No
     from .scenario import load_scenario
     scenario = load_scenario(scenario_path)
     return {"namespace": namespace, "scenario": scenario_path, "parameters": dict(parameters or {}),
-            "controller": "mission_node" if "mission" in load_yaml(scenario_path) else "schedule_node",
+            "controller": "mission_node" if {"mission", "mission_file"} & set(load_yaml(scenario_path))
+            else "schedule_node",
             "actuators": [a for a in ACTUATOR_ORDER if a in scenario.vehicle.actuators]}
 
 

@@ -63,7 +63,7 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     data = load_yaml(path)
     root = Section(data, path)
     root.unknown_keys({"vehicle", "environment", "initial", "dt_s", "output_period_s", "duration_s",
-                       "cycles", "steps", "end", "seed", "description", "mission"})
+                       "cycles", "steps", "end", "seed", "description", "mission", "mission_file"})
     if vehicle is None:
         name = root.string("vehicle")
         candidate = Path(path).parent / name
@@ -79,8 +79,10 @@ def load_scenario(path: str | Path, vehicle: Vehicle | None = None) -> Scenario:
     acts = init.section("actuators", required=False)
     initial["actuators"] = {k: acts.number(k) for k in acts.data}
     raw_steps = data.get("steps", [])
-    if not isinstance(raw_steps, list) or not (raw_steps or root.has("mission")):
-        raise root.error("steps", "must be a non-empty list (or give a mission: block, see glider_control)")
+    # a Slocum mission file (mission_node's mission_file) flies the vehicle instead of a schedule
+    if not isinstance(raw_steps, list) or not (raw_steps or root.has("mission") or root.has("mission_file")):
+        raise root.error("steps", "must be a non-empty list (or give a mission: block, see glider_control, "
+                                  "or a Slocum mission_file:)")
     steps = []
     for i, item in enumerate(raw_steps):
         sec = Section(item, path, f"steps[{i}]")

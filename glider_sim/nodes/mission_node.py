@@ -6,10 +6,16 @@ It is a lockstep controller of dynamics_node: it steps the controller once per `
 after that tick's sensor messages, publishes the commands that changed, then acknowledges the tick.
 Services (std_srvs/Trigger): `mission/start`, `mission/abort`, `mission/pause_at_surface`. Topics
 and services are relative to the node's namespace: /glider unless `-r __ns:=...` moves it.
-Parameters: `scenario` (the mission YAML), `autostart`, and the between-cycle changes
+Parameters: `scenario` (the mission YAML), `autostart`, `mission_file` (a Slocum .mi: see below), and the
+between-cycle changes
 watch_circle_lat_deg, watch_circle_lon_deg, watch_circle_radius_m, seabed_depth_m, max_depth_m,
 sleep_s, cycles (set with `ros2 param set`; they take effect when the glider next leaves the
 surface: at the end of the surfacing, or of PRE_DIVE before the first dive).
+With `mission_file` set, the node flies that Slocum mission (glider_control.slocum.frontseat) on the
+vehicle of `scenario` instead, on the same topics: one control cycle every u_cycle_time of sim time,
+mission/state gives the active behaviour stack; mission/start starts it (autostart false), mission/abort
+aborts it as the abend behaviour does. A file the reader refuses leaves the node up in an error state
+(mission/state `error: file:line: field: problem`), acknowledging ticks and commanding nothing.
 """
 from __future__ import annotations
 
@@ -59,27 +65,18 @@ class MissionNode(Node):
     def __init__(self, namespace: str = names.NAMESPACE):
         super().__init__("mission_node", namespace=namespace, parameter_overrides=SIM_TIME)
         describe_sim_time(self)
-        from glider_control.config import load_mission
-        from glider_control.mission import MissionController
-        self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
-        cfg = self.mission.config
+        mission_file = declare(self, "mission_file", "", "a Slocum mission (.mi, its mafiles/ beside "
+                               "missions/) flown on the scenario's vehicle; empty: the scenario's mission")
         autostart = declare(self, "autostart", True,
                             "true: start the mission at once; false: on the mission/start service")
-        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=autostart)
-        for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
-            value = getattr(cfg, field)                     # from the first surfacing on
-            text, (low, high) = CHANGE_DESCRIPTIONS[param]
-            if high is None:
-                high = 2**31 - 1 if field == "cycles" else math.inf
-            given = declare(self, param, int(value) if field == "cycles" else float(value),
-                            f"{text}; a change applies when the glider next leaves the surface", low, high)
-            if given != value:
-                self.ctl.request_change(field, given)
-        self.add_on_set_parameters_callback(self._on_params)
+        self.slocum = SlocumMode(self, mission_file, autostart) if mission_file else None
+        if self.slocum is None:
+            self._virtual_mooring(autostart)
+        self.fitted = self.slocum.fitted if self.slocum else self.ctl.fitted
         qos = names.reliable_qos()
         pub_qos = names.recorded_qos(RECORD_DEPTH)          # a late-matched recorder gets them
         self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
-                    for a in self.ctl.fitted}
+                    for a in self.fitted}
         self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
         self.state_pub = self.create_publisher(String, names.MISSION_STATE, names.latched_qos())
         self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, names.latched_qos())
@@ -92,8 +89,9 @@ class MissionNode(Node):
         self.create_subscription(DiagnosticArray, names.POWER, self._on_power, qos)
         self.create_subscription(Bool, names.LEAK, self._on_leak, qos)
         self.create_subscription(DiagnosticArray, names.STATUS, self._on_status, qos)
-        for srv, handler in ((names.SRV_START, self.ctl.start), (names.SRV_ABORT, self.ctl.abort),
-                             (names.SRV_PAUSE_AT_SURFACE, self.ctl.pause_at_surface)):
+        ctl = self.slocum or self.ctl
+        for srv, handler in ((names.SRV_START, ctl.start), (names.SRV_ABORT, ctl.abort),
+                             (names.SRV_PAUSE_AT_SURFACE, ctl.pause_at_surface)):
             self.create_service(Trigger, srv, lambda req, resp, h=handler: self._trigger(h, resp))
         self.depth_count = 0
         self.depth = math.nan
@@ -111,6 +109,25 @@ class MissionNode(Node):
         self.done = False
         self.ready = False
         self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.slocum is not None and self.slocum.error:      # no tick needed to say so
+            self.slocum.publish_state(0.0)
+
+    def _virtual_mooring(self, autostart: bool) -> None:
+        from glider_control.config import load_mission
+        from glider_control.mission import MissionController
+        self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
+        cfg = self.mission.config
+        self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=autostart)
+        for param, field in CHANGE_PARAMS.items():         # values given in the params file apply
+            value = getattr(cfg, field)                     # from the first surfacing on
+            text, (low, high) = CHANGE_DESCRIPTIONS[param]
+            if high is None:
+                high = 2**31 - 1 if field == "cycles" else math.inf
+            given = declare(self, param, int(value) if field == "cycles" else float(value),
+                            f"{text}; a change applies when the glider next leaves the surface", low, high)
+            if given != value:
+                self.ctl.request_change(field, given)
+        self.add_on_set_parameters_callback(self._on_params)
 
     def _check_ready(self) -> None:
         """No tick is answered before the commands reach the actuator nodes (and the recorder).
@@ -145,7 +162,7 @@ class MissionNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         reported, _ = convert.actuator_positions(msg)
         for name, position in reported.items():
-            if name in self.ctl.fitted and math.isfinite(position):
+            if name in self.fitted and math.isfinite(position):
                 self.positions[name] = position
 
     def _on_power(self, msg: DiagnosticArray) -> None:
@@ -193,6 +210,10 @@ class MissionNode(Node):
             self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
             return
         roll, pitch, heading = self.attitude
+        if self.slocum is not None:
+            self.slocum.step(t)
+            self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
+            return
         obs = Observation(t=t, depth_m=self.depth, pitch_rad=pitch, roll_rad=roll, heading_rad=heading,
                           altitude_m=self.altitude, fix=self.fix, actuators=dict(self.positions),
                           power_w=sum(self.power.values()), leak=self.leak)
@@ -230,6 +251,92 @@ class MissionNode(Node):
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
         publish_state(self.diag_pub,
                       DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+
+
+class SlocumMode:
+    """mission_node's Slocum mode: the node's latest readings go to glider_control.slocum's Frontseat at
+    every tick, its commands to the actuator topics; mission/state is the active behaviour stack."""
+
+    def __init__(self, node: MissionNode, mission_file: str, autostart: bool):
+        from glider_control.slocum.reader import MissionError, read_mission
+        from glider_sim.scenario import load_scenario
+        self.node = node
+        scenario = load_scenario(scenario_path_parameter(node, "scenarios/slocum_nsb3.yaml"))
+        self.fitted = set(scenario.vehicle.actuators)
+        self.duration_s = declare(node, "mission_duration_s", 0.0, "sim time to fly the Slocum mission "
+                                  "[s]; 0: until it ends (surface end_action quit, or an abort at the "
+                                  "surface)",
+                                  0.0, math.inf)
+        start = declare(node, "start_time", 0.0, "m_present_time at sim time 0 [epoch s] (start_when "
+                        "at a UTC time counts from it)", 0.0, math.inf)
+        self.running = autostart
+        self.error: str | None = None
+        self.frontseat = None
+        self.last_text = ""
+        try:
+            mission = read_mission(mission_file)
+        except MissionError as exc:
+            self.error = str(exc)
+            node.get_logger().error(f"mission_file refused: {exc}")
+            return
+        from glider_control.slocum.frontseat import Frontseat
+        env = scenario.environment
+        self.frontseat = Frontseat(mission, scenario.vehicle, start, env.origin_lat_deg, env.origin_lon_deg)
+        node.get_logger().info(f"Slocum mission {mission_file}: {len(mission.behaviors)} behaviours, "
+                               f"u_cycle_time {self.frontseat.cycle_s:g} s")
+
+    def text(self) -> str:
+        if self.error:
+            return f"error: {self.error}"
+        if not self.running:
+            return "slocum: waiting for mission/start"
+        return self.frontseat.state_text()
+
+    def step(self, t: float) -> None:
+        node, fs = self.node, self.frontseat
+        if fs is not None and self.running and not node.done:
+            if node.fix is not None:
+                fs.gps(*node.fix)
+                node.fix = None
+            roll, pitch, heading = node.attitude
+            commands = fs.step(t, node.depth, node.altitude, roll, pitch, heading, node.positions)
+            for name, value in (commands or {}).items():
+                node.cmd[name].publish(Float64(data=float(value)))
+            if fs.done or (self.duration_s > 0 and t >= self.duration_s):
+                why = fs.done or "mission_duration_s"
+                node.get_logger().info(f"t = {t:.0f} s: Slocum mission over: {why}")
+                node.done = True
+        self.publish_state(t)
+
+    def publish_state(self, t: float) -> None:
+        text = self.text()
+        if text == self.last_text:
+            return
+        self.last_text = text
+        publish_state(self.node.state_pub, String(data=text))
+        level = DiagnosticStatus.ERROR if self.error else DiagnosticStatus.OK
+        status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
+                                  message=text)
+        publish_state(self.node.diag_pub,
+                      DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        self.node.get_logger().info(f"t = {t:.0f} s: {text} at {self.node.depth:.1f} m")
+
+    def start(self) -> tuple[bool, str]:
+        if self.error:
+            return False, f"cannot start: {self.error}"
+        was, self.running = self.running, True
+        return True, "Slocum mission already running" if was else "Slocum mission started"
+
+    def abort(self) -> tuple[bool, str]:
+        if self.frontseat is None:
+            return False, f"no mission to abort: {self.error}"
+        if not any(b.name == "abend" for b in self.frontseat.ctl.behaviors):
+            return False, "the mission has no abend behaviour to abort with"
+        self.frontseat.ctl.aborted = self.frontseat.ctl.aborted or "mission/abort service"
+        return True, f"Slocum mission aborted: {self.frontseat.ctl.aborted}"
+
+    def pause_at_surface(self) -> tuple[bool, str]:
+        return False, "a Slocum mission has no pause at the surface: its surface behaviours decide"
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,127 @@
+"""A Slocum mission file through the ROS 2 graph (real rclpy, Fast DDS on loopback): mission_node's
+`mission_file` flies comet's nsb3.mi on the G2 graph (config/ros/slocum_nsb3.params.yaml) and the bag
+shows its yo; a mission file the reader refuses leaves mission_node up with the reader's error in its
+state. Domains 150-169 only."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_graph_ros import ROOT, RosClient, ros_env, spawn, stop
+
+pytestmark = pytest.mark.ros
+PARAMS = ROOT / "config/ros/slocum_nsb3.params.yaml"
+NSB3 = Path("/work/shared/data/slocum/comet2019/nsb3/missions/nsb3.mi")
+BAD = ROOT / "test/data/slocum/missions"
+SEABED_M = 45.0          # config/scenarios/slocum_nsb3.yaml
+D_ALTITUDE_M = 4.0       # yo10.ma d_target_altitude: on the 45 m seabed the dives turn on it
+C_TARGET_M = 3.0         # yo10.ma c_target_depth
+HULL_M = 0.3             # never on the seabed
+
+
+def params(tmp_path, mission: Path, **changes) -> Path:
+    text = PARAMS.read_text().replace("../scenarios/slocum_nsb3.yaml",
+                                      str(ROOT / "config/scenarios/slocum_nsb3.yaml"))
+    text = text.replace("/work/shared/data/slocum/comet2019/nsb3/missions/nsb3.mi", str(mission))
+    for old, new in changes.items():
+        text = text.replace(old, new)
+    path = tmp_path / "slocum.params.yaml"
+    path.write_text(text)
+    return path
+
+
+def topic_series(bag: Path, topic: str) -> list[tuple[float, object]]:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t * 1e-9, reader.deserialize(raw, c.msgtype).data) for c, t, raw in reader.messages(conns)]
+
+
+def half_cycles(depths: list[float]) -> list[float]:
+    """The depths of the completed turns, in order (dive, climb, dive, ...): the extreme depth of each run
+    between two crossings of mid-water; the first run (from the surface at the start) is no turn."""
+    mid = 0.5 * (SEABED_M - D_ALTITUDE_M + C_TARGET_M)
+    turns, run = [], []
+    for z in depths:
+        if run and (z > mid) != (run[-1] > mid):
+            turns.append(max(run) if run[-1] > mid else min(run))
+            run = []
+        run.append(z)
+    return turns[1:]
+
+
+@pytest.fixture(scope="module")
+def nsb3_bag(tmp_path_factory):
+    """nsb3.mi for 30 min of sim time through `glider-sim launch` (the multi-process graph, recorded)."""
+    if not NSB3.is_file():
+        pytest.skip("comet 2019 data not present")
+    tmp = tmp_path_factory.mktemp("slocum")
+    out = tmp / "bag"
+    proc = spawn([str(Path(sys.executable).with_name("glider-sim")), "launch", "--config",
+                  str(params(tmp, NSB3)), "--out", str(out), "--timeout", "900"],
+                 env=ros_env(150), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        log, _ = proc.communicate(timeout=1000)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, log
+    return out
+
+
+@pytest.mark.slow
+def test_nsb3_through_the_graph_dives_and_climbs_under_the_yo(nsb3_bag):
+    """The yo turns each dive on its altitude target above the 45 m seabed and each climb at its 3 m
+    target; its pump commands alternate between the clipped d_/c_bpump_value at those turns."""
+    depths = [z for _, z in topic_series(nsb3_bag, "/glider/depth")]
+    assert len(depths) >= 1790                                     # every tick of the 1800 s
+    turns = half_cycles(depths)
+    dives, climbs = turns[0::2], turns[1::2]
+    assert len(dives) >= 2 and len(climbs) >= 2                    # at least two yos in 30 min
+    for z in dives:                                                # the altitude band, off the seabed
+        assert SEABED_M - D_ALTITUDE_M - 1.5 <= z <= SEABED_M - HULL_M, dives
+    for z in climbs:
+        assert C_TARGET_M - 1.5 <= z <= C_TARGET_M + 0.5, climbs
+    pump = [v for _, v in topic_series(nsb3_bag, "/glider/pump/cmd")]
+    signs = [math.copysign(1.0, v) for v in pump]
+    changes = [s for i, s in enumerate(signs) if i == 0 or s != signs[i - 1]]
+    assert len(changes) >= 2 * len(dives)                          # down, up, down, up ...
+    assert all(abs(v) == pytest.approx(233.0) for v in pump)       # +-1000 cc clipped to the pump's +-233
+    states = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
+    assert any(":yo" in s for s in states) and any(":prepare_to_dive" in s for s in states)
+
+
+@pytest.mark.parametrize("name, field, domain", [("bad_behavior.mi", "behavior", 151),
+                                                 ("missing_ma.mi", "args_from_file", 152)])
+def test_a_refused_mission_file_leaves_mission_node_up_with_the_error_in_its_state(tmp_path, name, field,
+                                                                                   domain):
+    """mission_node with a mission the reader refuses: no exit, mission/state latched with the reader's
+    file:line: field error, and mission/start refused with it."""
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    from glider_control.slocum.reader import MissionError, read_mission
+    from glider_msgs_py import names
+    with pytest.raises(MissionError) as refused:
+        read_mission(BAD / name)
+    assert refused.value.field == field
+    proc = spawn([sys.executable, "-m", "glider_sim.nodes.mission_node", "--ros-args", "--params-file",
+                  str(params(tmp_path, BAD / name))], env=ros_env(domain), stdout=subprocess.DEVNULL,
+                 stderr=subprocess.STDOUT)
+    client = RosClient(domain)
+    states = []
+    try:
+        client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
+                                        names.latched_qos())
+        start = client.node.create_client(Trigger, names.SRV_START)
+        assert client.spin(60, until=lambda: bool(states) and start.service_is_ready())
+        assert states[-1] == f"error: {refused.value}"
+        future = start.call_async(Trigger.Request())
+        assert client.spin(30, until=future.done)
+        assert not future.result().success and str(refused.value) in future.result().message
+        client.spin(2)
+        assert proc.poll() is None                                 # still up
+    finally:
+        client.close()
+        stop(proc)
