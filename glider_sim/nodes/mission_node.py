@@ -263,6 +263,9 @@ class SlocumMode:
         self.node = node
         scenario = load_scenario(scenario_path_parameter(node, "scenarios/slocum_nsb3.yaml"))
         self.fitted = set(scenario.vehicle.actuators)
+        if not {"pump", "battery"} <= self.fitted:
+            raise ValueError(f"{scenario.source}: vehicle {scenario.vehicle.name} has no pump and battery "
+                             "to fly a Slocum mission_file with (config/scenarios/slocum_nsb3.yaml has)")
         self.duration_s = declare(node, "mission_duration_s", 0.0, "sim time to fly the Slocum mission "
                                   "[s]; 0: until it ends (surface end_action quit, or an abort at the "
                                   "surface)",
@@ -275,7 +278,7 @@ class SlocumMode:
         self.last_text = ""
         try:
             mission = read_mission(mission_file)
-        except MissionError as exc:
+        except (MissionError, OSError) as exc:            # OSError names the file it could not read
             self.error = str(exc)
             node.get_logger().error(f"mission_file refused: {exc}")
             return
