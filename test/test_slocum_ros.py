@@ -125,3 +125,51 @@ def test_a_refused_mission_file_leaves_mission_node_up_with_the_error_in_its_sta
     finally:
         client.close()
         stop(proc)
+
+
+def test_start_and_abort_services_drive_the_slocum_mission(tmp_path):
+    """autostart off: the stack stays unstarted until mission/start; mission/abort in the yo sets the
+    abend abort: the glider climbs and the node ends the mission at the surface, saying why."""
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    from glider_msgs_py import names
+    if not NSB3.is_file():
+        pytest.skip("comet 2019 data not present")
+    domain = 153
+    path = params(tmp_path, NSB3, **{"autostart: true": "autostart: false",
+                                     "wait_for_recorder: true": "wait_for_recorder: false"})
+    env = ros_env(domain)
+    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
+                    "--params-file", str(path)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+             for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
+                                  ("actuator_node", ["rudder"]), ("mission_node", []), ("dynamics_node", []))]
+    client = RosClient(domain)
+    states = []
+    try:
+        client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
+                                        names.latched_qos())
+        start = client.node.create_client(Trigger, names.SRV_START)
+        abort = client.node.create_client(Trigger, names.SRV_ABORT)
+        assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready())
+
+        def call(cli):
+            future = cli.call_async(Trigger.Request())
+            assert client.spin(30, until=future.done)
+            return future.result()
+
+        assert client.spin(30, until=lambda: bool(states))
+        assert states[-1] == "slocum: waiting for mission/start"
+        assert call(start).success
+        assert client.spin(180, until=lambda: any(":yo" in s for s in states))
+        client.spin(3)                                             # under way in the dive
+        reply = call(abort)
+        assert reply.success and "mission/abort service" in reply.message
+        assert client.spin(300, until=lambda: procs[3].poll() is not None)   # ends at the surface
+        client.spin(1)
+        assert states[-1].endswith("(done: aborted: mission/abort service)")
+        assert procs[3].returncode == 0
+    finally:
+        client.close()
+        for p in procs:
+            stop(p)
