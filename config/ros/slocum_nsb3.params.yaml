@@ -5,7 +5,8 @@
 /**:
   ros__parameters:
     scenario: ../scenarios/slocum_nsb3.yaml   # the G2, a level 45 m seabed, the start at nsb3's first waypoint
-    # mission_node: the .mi file (its mafiles/ beside missions/); comet 2019's nsb3 in the project data
+    # mission_node: the .mi file (its mafiles/ beside missions/); comet 2019's nsb3 where this machine keeps the
+    # shared data: pass -p mission_file:=DIR/nsb3/missions/nsb3.mi for another place
     mission_file: /work/shared/data/slocum/comet2019/nsb3/missions/nsb3.mi
     start_time: 1565000000.0       # m_present_time at sim time 0 [epoch s]: August 2019, comet's deployment
     autostart: true                # false: wait for the /glider/mission/start service
