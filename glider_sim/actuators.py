@@ -23,6 +23,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from typing import ClassVar
 
 from .config import Section
+from .effects import resolve_effects
 
 TWO_PI = 2.0 * math.pi
 M3_TO_CC = 1e6
@@ -426,7 +427,6 @@ def build_actuators(vehicle, targets=None) -> dict:
     steps; `targets`: its resolved effects, computed when not given). Serves the simulator and the
     actuator nodes alike."""
     if targets is None:
-        from .effects import resolve_effects
         targets = resolve_effects(vehicle)
     acts = {name: ACTUATOR_TYPES[name](**values) for name, values in vehicle.actuators.items()}
     if "wingtip" in acts:

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from .frames import rotation
+from .profile import PROF_CE, PROF_CN, PROF_PRES, PROF_RHO, PROF_TEMP  # noqa: F401
 
 # ---- parameter vector and input layouts --------------------------------------------------
 # One ordered tuple of names each; glider_sim.vehicle fills the parameters, kernel_inputs the inputs.
@@ -50,6 +51,10 @@ PARAM_NAMES = (
 )
 Param = IntEnum("Param", PARAM_NAMES, start=0)
 NPARAM = len(Param)
+# vehicle YAML `hydrodynamics:` key -> kernel parameter (Nam et al. 2017 Sec. 2.3 coefficients)
+HYDRO_INDEX = {"K_D0": Param.KD0, "K_D": Param.KD, "K_beta": Param.KBETA, "K_L0": Param.KL0, "K_L": Param.KL,
+               "K_MR": Param.KMR, "K_q1": Param.KQ1, "K_M0": Param.KM0, "K_M": Param.KM, "K_q2": Param.KQ2,
+               "K_MY": Param.KMY, "K_q3": Param.KQ3, "K_pp": Param.KPP, "K_qq": Param.KQQ, "K_rr": Param.KRR}
 
 INPUT_NAMES = (
     "PUMP_M3",                                  # pump displacement [m^3, + buoyant]
@@ -94,8 +99,7 @@ def profile_at(prof, dz, depth):
     return out
 
 
-# profile rows
-PROF_RHO, PROF_TEMP, PROF_PRES, PROF_CN, PROF_CE = 0, 1, 2, 3, 4
+# profile rows: glider_sim.profile (re-exported here for the kernel's callers)
 
 
 @njit(cache=True)

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import dynamics as dyn
 from .config import ConfigError, Section
+from .priors import apply_calibration
 
 REQUIRED = object()
 INF = math.inf
@@ -206,7 +207,6 @@ def resolve_effects(vehicle, effects: dict | None = None, calibration: dict | No
     extra = effects or {}
     apply_effects({k: v for k, v in vehicle.effects.items() if k not in extra}, t)
     if calibration:
-        from .priors import apply_calibration
         apply_calibration(vehicle, calibration, t)
     return apply_effects(extra, t)
 

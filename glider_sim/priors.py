@@ -17,7 +17,6 @@ from typing import Callable
 
 from . import dynamics as dyn
 from .config import ConfigError, Section
-from .vehicle import HYDRO_INDEX
 
 K = dyn.Param
 
@@ -73,7 +72,7 @@ def _set_path(raw: dict, path: tuple, value: float) -> None:
 
 
 def _hydro(name: str, doc: str, needs: tuple = (), bounds=(-math.inf, math.inf)) -> Calibratable:
-    idx = HYDRO_INDEX[name]
+    idx = dyn.HYDRO_INDEX[name]
 
     def apply(t, v, vehicle):
         t.params[idx] = v

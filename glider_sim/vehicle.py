@@ -3,19 +3,19 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import dynamics as dyn
+from .actuators import parse_actuators
 from .config import ConfigError, Section, load_yaml
+from .effects import parse_effects
+from .priors import parse_priors
 
 HYDRO_KEYS = ("K_D0", "K_D", "K_beta", "K_L0", "K_L", "K_MR", "K_q1", "K_M0", "K_M", "K_q2", "K_MY", "K_q3")
-K = dyn.Param
-HYDRO_INDEX = {"K_D0": K.KD0, "K_D": K.KD, "K_beta": K.KBETA, "K_L0": K.KL0, "K_L": K.KL, "K_MR": K.KMR,
-               "K_q1": K.KQ1, "K_M0": K.KM0, "K_M": K.KM, "K_q2": K.KQ2, "K_MY": K.KMY, "K_q3": K.KQ3,
-               "K_pp": K.KPP, "K_qq": K.KQQ, "K_rr": K.KRR}
 TOP_KEYS = {"name", "description", "reference_density_kgm3", "neutral_volume_m3", "max_depth_m", "hull",
             "masses", "added_mass", "hydrodynamics", "pump_position_m", "wingtips", "rudder",
             "antenna_position_m", "seabed_contact", "surface", "actuators", "effects", "sensors", "priors",
@@ -103,7 +103,7 @@ class Vehicle:
         P[dyn.Param.T_REF] = 10.0
         P[dyn.Param.RPUMP_X:dyn.Param.RPUMP_Z + 1] = self.pump_position
         for key, value in self.hydro.items():
-            P[HYDRO_INDEX[key]] = value
+            P[dyn.HYDRO_INDEX[key]] = value
         if self.wingtip:
             a0 = self.wingtip["lift_slope_2d_per_rad"]
             ar = self.wingtip["aspect_ratio"]
@@ -155,7 +155,7 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
     added = root.section("added_mass")
     added.unknown_keys({"surge_kg", "sway_kg", "heave_kg", "roll_kgm2", "pitch_kgm2", "yaw_kgm2"})
     hydro_sec = root.section("hydrodynamics")
-    hydro_sec.unknown_keys(set(HYDRO_INDEX))
+    hydro_sec.unknown_keys(set(dyn.HYDRO_INDEX))
     hydro = {k: hydro_sec.number(k) for k in HYDRO_KEYS}
     for k in ("K_pp", "K_qq", "K_rr"):
         hydro[k] = hydro_sec.number(k, 0.0, min=0.0)
@@ -196,9 +196,6 @@ def parse_vehicle(data: dict, source: str | Path) -> Vehicle:
         neutral_volume_m3=0.0, wingtip=wingtip, rudder=rudder, contact=contact, surface=surface)
     vehicle.neutral_volume_m3 = root.number("neutral_volume_m3", vehicle.total_mass / rho_ref, positive=True)
     # parse the sub-configs now so that a bad field fails at load time, naming the file
-    from .actuators import parse_actuators
-    from .effects import parse_effects
-    from .priors import parse_priors
     vehicle.actuators = parse_actuators(Section(data.get("actuators"), source, "actuators"))
     vehicle.effects = parse_effects(Section(data.get("effects"), source, "effects"))
     vehicle.priors = parse_priors(root.section("priors", required=False), vehicle)
@@ -247,7 +244,6 @@ def config_path(relative: str) -> Path:
     candidate = CONFIG_DIR / relative
     if candidate.exists():
         return candidate
-    import sys
     shared = Path(sys.prefix) / "share" / "glider_sim" / "config" / relative
     if shared.exists():
         return shared

@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import json
 import math
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
 from .reader import MissionError, ddmm_to_deg, read_mission
 from .replay import compare, replay_start
-from .run import SlocumRun, Start, write_flight
+from .run import SlocumRun, Start, epoch_seconds, write_flight
 
 DR_RESET_M = 50.0      # a dead-reckoning step longer than this in one cycle is a reset to a fix
 
@@ -39,11 +38,6 @@ def add_arguments(p) -> None:
                    "hindcast)")
 
 
-def _epoch(iso: str) -> float:
-    t = datetime.fromisoformat(iso.replace("Z", "+00:00"))
-    if t.tzinfo is None:
-        t = t.replace(tzinfo=timezone.utc)
-    return t.timestamp()
 
 
 def run(args) -> int:
@@ -72,7 +66,7 @@ def run(args) -> int:
             print("error: --slocum needs " + ", ".join("--" + n.replace("_", "-") for n in missing)
                   + " (or --replay)")
             return 2
-        start = Start(t0=_epoch(args.start_time), lat=args.start_lat, lon=args.start_lon,
+        start = Start(t0=epoch_seconds(args.start_time), lat=args.start_lat, lon=args.start_lon,
                       current=tuple(args.current), water_v=tuple(args.current),
                       water_depth_m=args.water_depth)
         hours, extra = args.hours, 0.0

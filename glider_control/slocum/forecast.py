@@ -23,7 +23,7 @@ from glider_sim.frames import latlon_from_local, local_from_latlon
 
 from .reader import ddmm_to_deg, read_mission
 from .replay import UNDERWATER_M, density_table, last_trigger, real_table
-from .run import SlocumRun, Start
+from .run import SlocumRun, Start, epoch_seconds
 
 TRACK_EVERY_S = 60.0           # track points kept per member
 DEFAULT_CURRENT_STD = 0.1      # [estimate] m/s per component: the spread of the depth-averaged current
@@ -159,12 +159,11 @@ def run(args) -> int:
     if args.from_dbd:
         start = start_from_dbd(args.slocum, args.from_dbd)
     else:
-        from .cli import _epoch
         if args.start_lat is None or args.start_lon is None or args.start_time is None:
             print("error: forecast --slocum needs --from-dbd, or --start-lat, --start-lon and --start-time")
             return 2
         cur = tuple(args.current or (0.0, 0.0))
-        start = Start(t0=_epoch(args.start_time), lat=args.start_lat, lon=args.start_lon, current=cur,
+        start = Start(t0=epoch_seconds(args.start_time), lat=args.start_lat, lon=args.start_lon, current=cur,
                       water_v=cur, water_depth_m=args.water_depth)
     spec = Spec(str(Path(args.slocum).resolve()), str(Path(vehicle).resolve()), start, args.hours,
                 DEFAULT_CURRENT_STD if args.current_std is None else args.current_std, args.seed)

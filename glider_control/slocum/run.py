@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
 
 from glider_sim import dynamics as dyn
 from glider_sim.config import Section
@@ -14,6 +15,15 @@ from glider_sim.simulator import Simulator
 
 from .control import SURFACE_DEPTH_M, LayeredControl
 from .reader import Mission, deg_to_ddmm
+
+
+def epoch_seconds(iso: str) -> float:
+    """Epoch seconds of an ISO 8601 time (UTC when it carries no zone), as m_present_time counts."""
+    t = datetime.fromisoformat(iso.replace("Z", "+00:00"))
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=timezone.utc)
+    return t.timestamp()
+
 
 COLUMNS = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_heading", "m_ballast_pumped",
            "c_ballast_pumped", "m_battpos", "c_battpos", "m_fin", "c_fin", "c_pitch", "m_lat", "m_lon",

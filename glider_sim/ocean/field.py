@@ -19,8 +19,8 @@ import gsw
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .. import dynamics as dyn
 from ..config import ConfigError, Section
+from ..profile import PROF_CE, PROF_CN, PROF_PRES, PROF_RHO, PROF_TEMP
 from .error import CurrentError, CurrentErrorModel, std_from_dives
 from .grid import ProfileGrid
 from .netcdf import (
@@ -367,20 +367,20 @@ class OceanField:
         z = np.arange(prof.shape[1]) * dz
         if self.currents is not None:
             levels, north, east = self.currents.sample(when, lat, lon)
-            prof[dyn.PROF_CN] = np.interp(z, levels, north)
-            prof[dyn.PROF_CE] = np.interp(z, levels, east)
+            prof[PROF_CN] = np.interp(z, levels, north)
+            prof[PROF_CE] = np.interp(z, levels, east)
         else:
-            prof[dyn.PROF_CN] = static[dyn.PROF_CN]
-            prof[dyn.PROF_CE] = static[dyn.PROF_CE]
+            prof[PROF_CN] = static[PROF_CN]
+            prof[PROF_CE] = static[PROF_CE]
         if self.error is not None:
             dn, de = self.error.at(north_m, east_m, t_s)
-            prof[dyn.PROF_CN] += dn
-            prof[dyn.PROF_CE] += de
+            prof[PROF_CN] += dn
+            prof[PROF_CE] += de
         if self.water is not None:
             levels, rho, temp = self.water.sample(when, lat, lon)
-            prof[dyn.PROF_RHO] = np.interp(z, levels, rho)
-            prof[dyn.PROF_TEMP] = np.interp(z, levels, temp)
-            prof[dyn.PROF_PRES] = cumulative_trapezoid(prof[dyn.PROF_RHO] * G, z, initial=0.0)
+            prof[PROF_RHO] = np.interp(z, levels, rho)
+            prof[PROF_TEMP] = np.interp(z, levels, temp)
+            prof[PROF_PRES] = cumulative_trapezoid(prof[PROF_RHO] * G, z, initial=0.0)
 
     def check_window(self, hours: float) -> None:
         """Refuse a run whose time window [start, start + hours] is not inside every time-varying file."""
