@@ -2,9 +2,9 @@
 #   make venv     create .venv (python3 -m venv) and install requirements.txt
 #   make install  (re)install this package into .venv, non-editable, so the
 #                 ament index marker and share/ data land in the venv prefix
-#   make test     install, then ruff, mkdocs build --strict and the whole test suite: the non-ROS
+#   make test     install, then ruff, lint-imports (.importlinter), mkdocs build --strict and the whole test suite: the non-ROS
 #                 tests on two workers (pytest-xdist), then the ROS tests serially
-#   make test-fast  install, then ruff and the tests marked neither slow nor ros, on two workers
+#   make test-fast  install, then ruff, lint-imports and the tests marked neither slow nor ros, on two workers
 #   make docs     install the docs requirements, build the site into build/site
 #   make demo     install, then run `glider-sim demo`
 #   make bench    install + bench-only deps, then run bench/run_bench.py
@@ -73,6 +73,7 @@ docs: install docs-deps
 # no test) is reported, and fails the whole when the other run selected none either.
 test: install docs-deps peer-deps
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports --no-cache
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -q
 	@$(RUN_ENV) $(PYTEST) $(XDIST) -m "not ros" $(PYTEST_ARGS) test; a=$$?; \
 	$(RUN_ENV) $(PYTEST) -m ros $(PYTEST_ARGS) test; b=$$?; \
@@ -83,6 +84,7 @@ test: install docs-deps peer-deps
 
 test-fast: install peer-deps
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports --no-cache
 	$(RUN_ENV) $(PYTEST) $(XDIST) -m "not slow and not ros" $(PYTEST_ARGS) test
 
 demo: install

@@ -17,16 +17,16 @@ from setuptools import find_packages, setup
 
 PACKAGE_NAME = "glider_sim"
 NODES = [                                   # `ros2 run glider_sim <name>`
-    "dynamics_node = glider_sim.nodes.dynamics_node:main",
-    "pump_node = glider_sim.nodes.actuator_node:pump_main",
-    "battery_node = glider_sim.nodes.actuator_node:battery_main",
-    "wingtip_node = glider_sim.nodes.actuator_node:wingtip_main",
-    "roll_mass_node = glider_sim.nodes.actuator_node:roll_mass_main",
-    "rudder_node = glider_sim.nodes.actuator_node:rudder_main",
-    "schedule_node = glider_sim.nodes.schedule_node:main",
-    "mission_node = glider_sim.nodes.mission_node:main",
-    "recorder_node = glider_sim.nodes.recorder_node:main",
-    "bag_player = glider_sim.nodes.bag_player:main",
+    "dynamics_node = glider_sim.ros.nodes.dynamics_node:main",
+    "pump_node = glider_sim.ros.nodes.actuator_node:pump_main",
+    "battery_node = glider_sim.ros.nodes.actuator_node:battery_main",
+    "wingtip_node = glider_sim.ros.nodes.actuator_node:wingtip_main",
+    "roll_mass_node = glider_sim.ros.nodes.actuator_node:roll_mass_main",
+    "rudder_node = glider_sim.ros.nodes.actuator_node:rudder_main",
+    "schedule_node = glider_sim.ros.nodes.schedule_node:main",
+    "mission_node = glider_sim.ros.nodes.mission_node:main",
+    "recorder_node = glider_sim.ros.nodes.recorder_node:main",
+    "bag_player = glider_sim.ros.nodes.bag_player:main",
 ]
 SCRIPT = """#!/usr/bin/env python3
 \"\"\"ros2 run {package} {name}: made at install from the entry point '{spec}' (setup.py).\"\"\"
@@ -103,7 +103,7 @@ setup(
     ],
     entry_points={
         "console_scripts": [
-            "glider-sim = glider_sim.cli:main",
+            "glider-sim = glider_sim.cli.main:main",
             *NODES,
         ],
     },

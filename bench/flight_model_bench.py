@@ -18,9 +18,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gap_bench import _shared  # noqa: E402
 
+from glider_sim.engine.vehicle import config_path, load_vehicle  # noqa: E402
 from glider_sim.gap import flight_model as fm  # noqa: E402
 from glider_sim.gap.data import load_measured  # noqa: E402
-from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 COMET = _shared() / "data" / "slocum" / "comet2019" / "dbd" / "comet-2019-222-02-154.dbd"
 

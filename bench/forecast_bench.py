@@ -48,7 +48,7 @@ def members_per_s(workers: int, members: int) -> tuple[float, float, int]:
 
 def sampling_cost(n: int = 2000) -> float:
     """Microseconds per OceanField.fill_profile at random points and times of the sample."""
-    from glider_sim.simulator import kernel_profile
+    from glider_sim.engine.simulator import kernel_profile
 
     base = load_base(setup_paths(SETUP))
     field = base.env.field
@@ -69,8 +69,8 @@ def engine_rtf(with_field: bool, mission: bool, repeats: int = 2) -> float:
 
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
-    from glider_sim.scenario import ScenarioRunner, load_scenario
-    from glider_sim.vehicle import config_path
+    from glider_sim.engine.scenario import ScenarioRunner, load_scenario
+    from glider_sim.engine.vehicle import config_path
 
     if mission:
         m = load_mission(MISSION)

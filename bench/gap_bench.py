@@ -17,12 +17,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from glider_sim.engine.vehicle import config_path, load_vehicle  # noqa: E402
 from glider_sim.gap import report  # noqa: E402
 from glider_sim.gap.data import load_measured  # noqa: E402
+from glider_sim.gap.measured import write_table  # noqa: E402
 from glider_sim.gap.synthetic import generate  # noqa: E402
 from glider_sim.gap.workflow import run_gap  # noqa: E402
-from glider_sim.measured import write_table  # noqa: E402
-from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 HIDDEN = {"hull_compressibility": {"epsilon_per_pa": 2.0e-11}}
 REPEATS = 3
@@ -105,7 +105,7 @@ def measure_gap_shapes(yo_effects: list | None = None, moorings: list | None = N
     with the controller in the loop (one run logged every second, thinned to 10 and 4 s plus every GPS
     fix, as test_gap_closed_loop does) with an effect of their own hidden. Worst and median wall seconds
     over all runs; CPU seconds beside them (the machine is shared)."""
-    from glider_sim.effects import REGISTRY
+    from glider_sim.engine.effects import REGISTRY
     from glider_sim.gap.synthetic import draw_hidden, generate_mission
     runs = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import yaml
 
-from glider_sim.launcher import failed_nodes, launch
-from glider_sim.vehicle import config_path
+from glider_sim.engine.vehicle import config_path
+from glider_sim.ros.launcher import failed_nodes, launch
 
 
 def _files(tmp: Path, cycles: int) -> Path:
@@ -61,10 +61,10 @@ def graph_rtf(single_process: bool, record: bool, domain: int,
 
 
 def _missing(bag: Path, scenario_file: str) -> dict:
-    """Per lockstep topic, the ticks the bag lacks (glider_sim.lockstep): a recorder that
+    """Per lockstep topic, the ticks the bag lacks (glider_sim.ros.lockstep): a recorder that
     cannot keep up must not make the recorded figure look faster by dropping messages."""
-    from glider_sim.lockstep import lockstep_gaps
-    from glider_sim.scenario import load_scenario
+    from glider_sim.engine.scenario import load_scenario
+    from glider_sim.ros.lockstep import lockstep_gaps
     scenario = load_scenario(scenario_file)
     return lockstep_gaps(bag, actuators=len(scenario.vehicle.actuators), dt_s=scenario.dt_s)
 

@@ -34,8 +34,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from glider_sim.scenario import ScenarioRunner, load_scenario  # noqa: E402
-from glider_sim.vehicle import config_path  # noqa: E402
+from glider_sim.engine.scenario import ScenarioRunner, load_scenario  # noqa: E402
+from glider_sim.engine.vehicle import config_path  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "latest.json"
 GRAPH_CYCLES = 1        # cycles of the virtual mooring per graph run (9.3 h simulated each)
@@ -117,8 +117,8 @@ def actuators_part(calls: int = 20000) -> dict:
     command (best of 3): the engine calls it every substep, so it must stay a few microseconds."""
     import timeit
 
-    from glider_sim.actuators import build_actuators
-    from glider_sim.vehicle import load_vehicle
+    from glider_sim.engine.actuators import build_actuators
+    from glider_sim.engine.vehicle import load_vehicle
     out = {}
     for vehicle in ("tsukuyomi", "slocum_zhou"):
         for name, act in build_actuators(load_vehicle(config_path(f"vehicles/{vehicle}.yaml"))).items():

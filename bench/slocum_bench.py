@@ -16,8 +16,8 @@ from gap_bench import _shared
 
 from glider_control.slocum.reader import read_mission
 from glider_control.slocum.run import SlocumRun, Start, environment
-from glider_sim.simulator import Simulator
-from glider_sim.vehicle import config_path, load_vehicle
+from glider_sim.engine.simulator import Simulator
+from glider_sim.engine.vehicle import config_path, load_vehicle
 
 START = Start(t0=1566395646.0, lat=54.3161, lon=7.4098, current=(-0.11, 0.16), water_v=(-0.11, 0.16),
               water_depth_m=42.0)
@@ -62,7 +62,7 @@ def slocum_forecast_seconds(data: str | None = None, members: int = 50,
                             hours: float = 12.0, workers: int | None = None) -> dict:
     """Wall time of `glider-sim forecast --slocum` from comet's last surfacing in 222-02-154: `members`
     members of `hours` on a Dask LocalCluster (start-up included)."""
-    from glider_control.slocum.forecast import Spec, run_ensemble, start_from_dbd
+    from glider_sim.forecast.slocum import Spec, run_ensemble, start_from_dbd
     data = data or str(_shared() / "data" / "slocum" / "comet2019")
     mi = str(Path(data) / "nsb3" / "missions" / "nsb3.mi")
     start = start_from_dbd(mi, str(Path(data) / "dbd" / "comet-2019-222-02-154.[de]bd"))

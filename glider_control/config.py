@@ -1,7 +1,7 @@
 """Mission configuration: the `mission:` block of a mission YAML (config/missions/*.yaml).
 
 A mission file is a scenario file (vehicle, environment, initial, dt_s, duration_s, seed; see
-glider_sim.scenario) whose `steps:` list is replaced by a `mission:` block. Every field is checked
+glider_sim.engine.scenario) whose `steps:` list is replaced by a `mission:` block. Every field is checked
 and a bad one is refused with the file and the dotted field name.
 """
 from __future__ import annotations
@@ -10,10 +10,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from glider_control.pid import PidGains
 from glider_sim.config import ConfigError, Section, load_yaml
-from glider_sim.scenario import Scenario, load_scenario
-
-from .pid import PidGains
+from glider_sim.engine.scenario import Scenario, load_scenario
 
 STATES = ("surface", "dive", "brake", "sleep", "ascend")     # the configurable phases
 ACTUATOR_TIMEOUT_DEFAULTS = {"pump": 600.0, "battery": 60.0, "roll_mass": 60.0, "wingtip": 60.0}

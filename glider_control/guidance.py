@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from glider_sim.frames import wrap_2pi
+from glider_sim.engine.frames import wrap_2pi
 
 
 class FlightModel:

@@ -14,11 +14,10 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from glider_sim.frames import latlon_from_local, local_from_latlon, wrap_pi
-
-from .config import MissionConfig
-from .guidance import DeadReckoner, FlightModel, course_to
-from .pid import Pid
+from glider_control.config import MissionConfig
+from glider_control.guidance import DeadReckoner, FlightModel, course_to
+from glider_control.pid import Pid
+from glider_sim.engine.frames import latlon_from_local, local_from_latlon, wrap_pi
 
 
 class State(StrEnum):

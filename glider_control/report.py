@@ -11,9 +11,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from glider_sim.frames import local_from_latlon
-
-from .config import MissionConfig
+from glider_control.config import MissionConfig
+from glider_sim.engine.frames import local_from_latlon
 
 STATE_COLOURS = {"PRE_DIVE": "tab:gray", "DIVE": "tab:blue", "BRAKE": "tab:purple", "SLEEP": "tab:brown",
                  "ASCEND": "tab:green", "SURFACE": "tab:orange", "COMPLETE": "black",

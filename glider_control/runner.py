@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from glider_sim import dynamics as dyn
-from glider_sim.scenario import antenna_out, measured_row
-from glider_sim.simulator import REST_STRIDE_S, Simulator
-
-from .config import Mission
-from .mission import MissionController, Observation, State
+from glider_control.config import Mission
+from glider_control.mission import MissionController, Observation, State
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.scenario import antenna_out, measured_row
+from glider_sim.engine.simulator import REST_STRIDE_S, Simulator
 
 FAULTS = ("pump_stuck", "battery_stuck", "roll_mass_stuck", "wingtip_stuck", "sensor_lost", "leak", "abort",
           "bladder_loss")
@@ -47,8 +46,8 @@ class MissionRunner:
 
     def __init__(self, mission: Mission, faults: list[Fault] | tuple = (), autostart: bool = True,
                  output_period_s: float | None = None, table_period_s: float | None = None, vehicle=None):
-        """`table_period_s`: also keep the measured-data table (glider_sim.measured) of the sensor readings
-        the controller received, a row every table_period_s plus one at every GPS fix, in `table`.
+        """`table_period_s`: also keep the measured-data table (glider_sim.gap.measured) of the sensor
+        readings the controller received, a row every table_period_s plus one at every GPS fix, in `table`.
         `vehicle`: the simulated vehicle when it differs from the one the controller knows
         (mission.scenario.vehicle), e.g. an ensemble member's draw from a calibration posterior."""
         sc = mission.scenario

@@ -5,7 +5,7 @@ resolves them against its namespace, which is NAMESPACE unless `-r __ns:=/glider
 file's namespace) moves it. /clock and the recorder's progress are absolute: shared by the graph.
 
 Earth frame `map` (and `odom`) is ENU, the body frame `base_link` is FLU; the engine works in
-NED/FRD and glider_msgs_py.convert does the conversion.
+NED/FRD and glider_sim.ros.convert does the conversion.
 """
 from __future__ import annotations
 

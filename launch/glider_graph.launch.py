@@ -1,5 +1,5 @@
 """ROS 2 launch file for ROS installs: the same nodes, namespaces and params as `glider-sim launch`
-(glider_sim.launcher.graph_nodes and resolved_params).
+(glider_sim.ros.launcher.graph_nodes and resolved_params).
 
   ros2 launch glider_sim glider_graph.launch.py out:=BAG                      # actuator schedule
   ros2 launch glider_sim glider_graph.launch.py mission:=true out:=BAG        # virtual-mooring mission
@@ -35,8 +35,8 @@ ARGUMENTS = (
 def nodes(context):
     """The graph's nodes, from the launch arguments, each in a GroupAction that pushes its namespace
     (relative: below any namespace the launch file is included under)."""
-    from glider_sim.launcher import graph_nodes, load_fleet, resolved_params, vehicle_plan
-    from glider_sim.resources import config_path, find_scenario
+    from glider_sim.ros.launcher import graph_nodes, load_fleet, resolved_params, vehicle_plan
+    from glider_sim.ros.resources import config_path, find_scenario
     fleet = LaunchConfiguration("fleet").perform(context)
     if fleet:
         params, vehicles = load_fleet(find_scenario(fleet, field="fleet"))

@@ -1,7 +1,7 @@
 """Shared fixtures: the two shipped vehicles."""
 import pytest
 
-from glider_sim.vehicle import config_path, load_vehicle
+from glider_sim.engine.vehicle import config_path, load_vehicle
 
 
 @pytest.fixture(scope="session")

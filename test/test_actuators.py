@@ -1,17 +1,17 @@
-"""Physics and interface tests for glider_sim.actuators (expected values are worked out by hand)."""
+"""Physics and interface tests for glider_sim.engine.actuators (expected values are worked out by hand)."""
 import math
 
 import numpy as np
 import pytest
 
-from glider_sim.actuators import (
+from glider_sim.config import ConfigError, Section
+from glider_sim.engine.actuators import (
     BuoyancyPump,
     LeadScrewBattery,
     RollMass,
     WingtipStepper,
     actuators_from_config,
 )
-from glider_sim.config import ConfigError, Section
 
 RHO_G = 1025.0 * 9.80665  # Pa per metre of depth, used to make realistic pressures
 

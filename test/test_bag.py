@@ -9,7 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from glider_msgs_py import bag
-from glider_msgs_py.bag import BagWriter, bag_topics, decode_bag, message_definition, read_bag
+from glider_msgs_py.bag import BagWriter, bag_topics, decode_bag, definitions, message_definition, read_bag
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 serialize_message = rclpy_serialization.serialize_message
@@ -69,7 +69,7 @@ def _write_sample(bag_dir, seconds=10, hz=10, chunk_period_s=1.0):
 
 def test_imu_definition_lists_each_dependency_once():
     text = message_definition("sensor_msgs/msg/Imu")
-    assert text.startswith(open(bag._interface_file("sensor_msgs", "Imu", "msg")).read())
+    assert text.startswith(open(definitions.interface_file("sensor_msgs", "Imu", "msg")).read())
     for dep in ("std_msgs/Header", "geometry_msgs/Quaternion", "builtin_interfaces/Time",
                 "geometry_msgs/Vector3"):
         assert text.count(f"MSG: {dep}\n") == 1, dep
@@ -79,7 +79,7 @@ def test_imu_definition_lists_each_dependency_once():
 
 
 def test_definition_field_parsing():
-    deps = bag._field_dependencies(
+    deps = definitions.field_dependencies(
         "Header header\n"
         "string<=8 name  # bounded string\n"
         "int32 FOO=3\n"
@@ -253,7 +253,7 @@ def test_provisional_metadata_and_idempotent_close(tmp_path):
     qos = info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"]
     assert qos[0]["depth"] == 7 and qos[0]["reliability"] == "reliable"
     assert qos[0]["history"] == "keep_last" and qos[0]["durability"] == "volatile"
-    from glider_sim.lockstep import volatile_writers
+    from glider_sim.ros.lockstep import volatile_writers
     assert volatile_writers(bag_dir) == {"/d": ["volatile"]}      # a late-matched reader lacks its first
     with open(bag_dir / "prov_0.mcap", "rb") as f:
         ch = next(iter(make_reader(f).get_summary().channels.values()))
@@ -407,7 +407,7 @@ def test_repair_of_a_complete_bag_changes_nothing(tmp_path):
 
 
 def test_bag_cli_info_and_repair(tmp_path, capsys):
-    from glider_sim.cli import main
+    from glider_sim.cli.main import main
     w, _ = _write_sample(tmp_path / "b", seconds=3)
     w.path.write_bytes(w.path.read_bytes()[:-100])
     assert main(["bag", "info", str(tmp_path / "b")]) == 1          # not readable by other readers

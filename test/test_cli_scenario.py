@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from glider_sim.config import ConfigError
-from glider_sim.measured import COLUMNS, read_table, write_table
-from glider_sim.scenario import ScenarioRunner, load_scenario
+from glider_sim.engine.scenario import ScenarioRunner, load_scenario
+from glider_sim.gap.measured import COLUMNS, read_table, write_table
 
 ROOT = Path(__file__).resolve().parent.parent
 ZHOU = ROOT / "config/vehicles/slocum_zhou.yaml"
@@ -17,7 +17,7 @@ TSUKUYOMI = ROOT / "config/vehicles/tsukuyomi.yaml"
 
 
 def cli(*args, check=True):
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", *map(str, args)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
     if check:
         assert proc.returncode == 0, proc.stderr

@@ -1,4 +1,4 @@
-"""Time-simulation acceptance tests of the 6-DOF kernel through glider_sim.simulator.Simulator.
+"""Time-simulation acceptance tests of the 6-DOF kernel through glider_sim.engine.simulator.Simulator.
 
 Each test asserts numbers taken from the references (Zhou 2012, Nakamura et al. 2013) or derived
 from the vehicle YAML by hand.
@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from glider_sim import dynamics as dyn
 from glider_sim.config import Section
-from glider_sim.environment import Environment
-from glider_sim.simulator import Simulator
-from glider_sim.steady import solve_steady
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.simulator import Simulator
+from glider_sim.engine.steady import solve_steady
 
 
 def environment(**data):
@@ -239,7 +239,7 @@ def test_stiff_roll_mode_is_integrated_stably(tsukuyomi):
 def test_integrator_keeps_a_steady_spiral_exactly(tsukuyomi):
     """The implicit damping correction must not move an equilibrium: one engine step from the
     solved steady spiral (roll 32 deg, stiff roll damping) leaves velocities and attitude unchanged."""
-    from glider_sim.steady import _state
+    from glider_sim.engine.steady import _state
     st = solve_steady(tsukuyomi, -500.0, 12.0, battery_y_mm=30.0)
     sim = Simulator(tsukuyomi)
     sim.reset(depth_m=200.0, actuators={"pump": -500.0, "battery": 12.0, "roll_mass": 30.0})

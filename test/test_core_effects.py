@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from glider_sim import dynamics as dyn
 from glider_sim.config import ConfigError, Section
-from glider_sim.effects import REGISTRY
-from glider_sim.environment import Environment
-from glider_sim.simulator import Simulator
-from glider_sim.steady import solve_steady
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.effects import REGISTRY
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.simulator import Simulator
+from glider_sim.engine.steady import solve_steady
 
 G = 9.81
 

@@ -1,4 +1,4 @@
-"""Steady-flight acceptance tests: glider_sim.steady against the published targets.
+"""Steady-flight acceptance tests: glider_sim.engine.steady against the published targets.
 
 Targets: Zhou 2012 Table 2.5 and §2.7 for the Slocum; Nakamura et al. 2013 Figs. 34 and 42 for
 Tsukuyomi.
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from glider_sim.steady import flown_settings, least_damped_oscillation, solve_steady
+from glider_sim.engine.steady import flown_settings, least_damped_oscillation, solve_steady
 
 
 def rel(x, target, tol):
@@ -117,9 +117,9 @@ def _roll_after_a_kick(vehicle, pump_cc, battery_mm, seconds=150.0):
     """Roll (rad) of the full 6-DOF equations integrated from the steady glide with a 1 deg roll kick."""
     from scipy.integrate import solve_ivp
 
-    from glider_sim import dynamics as dyn
-    from glider_sim.effects import resolve_effects
-    from glider_sim.steady import uniform_profile
+    from glider_sim.engine import dynamics as dyn
+    from glider_sim.engine.effects import resolve_effects
+    from glider_sim.engine.steady import uniform_profile
     P = resolve_effects(vehicle).params
     prof, dz = uniform_profile(vehicle.reference_density, max_depth_m=500.0, g=P[dyn.Param.G])
     r = solve_steady(vehicle, pump_cc, battery_mm)

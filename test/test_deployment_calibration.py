@@ -10,17 +10,17 @@ import numpy as np
 import pytest
 import yaml
 
-from glider_sim.cli import main as gap_main
+from glider_sim.cli.gap import EXIT_DOES_NOT_FLY
+from glider_sim.cli.main import main as gap_main
 from glider_sim.config import ConfigError
+from glider_sim.engine.priors import Prior, override_sd
+from glider_sim.engine.vehicle import load_vehicle
 from glider_sim.gap import report
 from glider_sim.gap.calibrate import CONFLICT_Z, given_estimate, select_identifiable, start_point, widened_sd
-from glider_sim.gap.cli import EXIT_DOES_NOT_FLY
 from glider_sim.gap.data import load_measured
 from glider_sim.gap.flight_check import measured_depth_rate
 from glider_sim.gap.segment import segment
 from glider_sim.gap.workflow import TRIM_HOURS, pilot_trim, run_gap, updated_vehicle_raw
-from glider_sim.priors import Prior, override_sd
-from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 G2 = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"

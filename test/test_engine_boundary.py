@@ -1,4 +1,4 @@
-"""The engine imports nothing from ROS: only glider_sim/nodes (the adapters) may."""
+"""The engine imports nothing from ROS: only glider_sim/ros (node adapters, message conversion) may."""
 import ast
 from pathlib import Path
 
@@ -32,7 +32,7 @@ def test_bag_io_and_names_import_no_ros_at_module_level():
 
 
 def test_engine_and_control_have_no_ros_imports():
-    files = [p for p in (ROOT / "glider_sim").rglob("*.py") if "nodes" not in p.parts]
+    files = [p for p in (ROOT / "glider_sim").rglob("*.py") if "ros" not in p.parts]
     files += list((ROOT / "glider_control").rglob("*.py"))
     assert len(files) > 10
     for path in files:
@@ -52,7 +52,7 @@ def test_ocean_and_forecast_import_no_ros():
     for path in files:
         ros = imported_modules(path) & set(ROS_MODULES)
         assert not ros, f"{path.relative_to(ROOT)} imports {sorted(ros)}"
-    code = ("import sys, glider_sim.ocean, glider_sim.forecast.ensemble, glider_sim.forecast.cli, "
+    code = ("import sys, glider_sim.ocean, glider_sim.forecast.ensemble, glider_sim.cli.forecast, "
             "glider_sim.forecast.truth, glider_sim.forecast.output; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in %r))" % (ROS_MODULES,))
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)

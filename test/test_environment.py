@@ -6,8 +6,8 @@ import pytest
 from scipy.integrate import quad
 
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import Environment, G
-from glider_sim.frames import R_EARTH
+from glider_sim.engine.environment import Environment, G
+from glider_sim.engine.frames import R_EARTH
 
 
 def env(**cfg):

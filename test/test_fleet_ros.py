@@ -17,7 +17,7 @@ def fleet_file(tmp_path):
     cycle (glider_sim.forecast.truth.shallow_variant), with 1 min of sleep and of Iridium window
     (SURFACE_S) instead of 10: ~1.9 h of sim time instead of ~19 h."""
     from glider_sim.forecast.truth import shallow_variant
-    from glider_sim.resources import config_path
+    from glider_sim.ros.resources import config_path
     fleet = yaml.safe_load(config_path("fleets/two_moorings.yaml").read_text())
     fleet["params"] = str(config_path("ros/mission.params.yaml"))
     mission = shallow_variant(config_path("missions/virtual_mooring.yaml"), tmp_path / "shallow.yaml")
@@ -34,7 +34,7 @@ def fleet_file(tmp_path):
 
 @pytest.fixture(scope="module")
 def fleet_bag(tmp_path_factory):
-    from glider_sim.launcher import failed_nodes, launch
+    from glider_sim.ros.launcher import failed_nodes, launch
     tmp = tmp_path_factory.mktemp("fleet")
     out = tmp / "bag"
     result = launch(None, out, fleet=fleet_file(tmp), timeout_s=1200, env={"ROS_DOMAIN_ID": "63"})
@@ -77,7 +77,7 @@ def test_the_fleet_bag_is_complete_for_each_glider(fleet_bag):
     other writer (the mission nodes' acks and commands too) keeps its history for a reader that
     matched it late."""
     from glider_msgs_py import names
-    from glider_sim.lockstep import lockstep_gaps, volatile_writers
+    from glider_sim.ros.lockstep import lockstep_gaps, volatile_writers
     for name in CIRCLES:
         assert lockstep_gaps(fleet_bag, actuators=3, namespace=f"/{name}") == {}, name
     volatile = set(volatile_writers(fleet_bag))
@@ -88,7 +88,7 @@ def test_the_fleet_bag_is_complete_for_each_glider(fleet_bag):
 def test_a_bad_fleet_file_names_the_field(tmp_path):
     bad = tmp_path / "fleet.yaml"
     bad.write_text("gliders:\n  glider1: {parameters: {cycles: 1}}\n")
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "launch", "--fleet", str(bad), "--out",
-                           str(tmp_path / "bag")], capture_output=True, text=True, timeout=120,
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", "launch", "--fleet", str(bad),
+                           "--out", str(tmp_path / "bag")], capture_output=True, text=True, timeout=120,
                           start_new_session=True)
     assert proc.returncode == 2 and "gliders.glider1.scenario" in proc.stderr and str(bad) in proc.stderr

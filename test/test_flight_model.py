@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from glider_sim.config import ConfigError
+from glider_sim.engine.vehicle import load_vehicle
 from glider_sim.gap import flight_model as fm
 from glider_sim.gap.data import load_measured
-from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = Path(os.environ.get("GLIDER_SIM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
@@ -204,7 +204,7 @@ def test_hindcast_writes_pitch_driven_columns(tmp_path, amadeus):
     assert all("dynamic glide" in s for s in side["columns"].values())
     header = [line for line in out.read_text().splitlines() if line.startswith("# flight columns")]
     assert header and "dynamic glide" in header[0]
-    from glider_sim.measured import read_table
+    from glider_sim.gap.measured import read_table
     data, _ = read_table(out)
     products = fm.flight_products(amadeus, G2)
     t = np.asarray(data["time_s"])

@@ -22,7 +22,7 @@ import yaml
 from matplotlib.path import Path as PolygonPath
 
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import Environment, local_from_latlon
+from glider_sim.engine.environment import Environment, local_from_latlon
 from glider_sim.forecast import stats
 from glider_sim.forecast.member import ForecastSetup, run_member, setup_paths
 from glider_sim.forecast.output import geojson
@@ -261,7 +261,7 @@ def forecast_cmd(out: Path, *args) -> list[str]:
     return [
         sys.executable,
         "-m",
-        "glider_sim.cli",
+        "glider_sim.cli.main",
         "forecast",
         "--out",
         str(out),

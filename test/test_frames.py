@@ -1,11 +1,11 @@
-"""glider_sim.frames against scipy's Rotation (an independent implementation) and by hand."""
+"""glider_sim.engine.frames against scipy's Rotation (an independent implementation) and by hand."""
 import math
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from glider_sim import frames
+from glider_sim.engine import frames
 
 RNG = np.random.default_rng(13)
 ATTITUDES = np.column_stack([RNG.uniform(-math.pi, math.pi, 500), RNG.uniform(-1.5, 1.5, 500),

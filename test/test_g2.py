@@ -9,10 +9,10 @@ import pytest
 from test_gap_slocum import SLOCUM
 
 from glider_sim.config import ConfigError
+from glider_sim.engine.simulator import Simulator
+from glider_sim.engine.vehicle import load_vehicle
 from glider_sim.gap.calibrate import select_identifiable
-from glider_sim.resources import config_path
-from glider_sim.simulator import Simulator
-from glider_sim.vehicle import load_vehicle
+from glider_sim.ros.resources import config_path
 
 G2 = config_path("vehicles/slocum_g2_shallow.yaml")
 COMET = SLOCUM / "comet2019"
@@ -87,7 +87,7 @@ def test_cache_files_beside_the_data_or_named_are_found_and_missing_ones_named(t
 
 @pytest.mark.slow
 def test_simulate_refuses_a_mission_file_and_mission_writes_the_gap_table(tmp_path, capsys):
-    from glider_sim.cli import main
+    from glider_sim.cli.main import main
     from glider_sim.gap.data import load_measured
     mission = config_path("missions/virtual_mooring.yaml")
     assert main(["simulate", "--scenario", str(mission), "--out", str(tmp_path / "x.csv")]) == 2
@@ -111,8 +111,8 @@ def test_per_dive_current_and_flight_products_on_comet(tmp_path, segment, capsys
     reckoning through the water) against the glider's own m_water_vx/vy: within 3σ of ours (σ 0.011 m/s).
     Measured: 154 (-0.125, +0.160) against (-0.111, +0.162); 156 (-0.342, +0.194) against (-0.346, +0.176).
     The vertical water velocity of a flight model that fits is centred on zero (North Sea, no convection)."""
-    from glider_sim.cli import main
-    from glider_sim.measured import read_table
+    from glider_sim.cli.main import main
+    from glider_sim.gap.measured import read_table
     out = tmp_path / "h.csv"
     assert main(["hindcast", "--measured", str(COMET / "dbd" / f"{segment}.dbd"), "--vehicle", str(G2),
                  "--out", str(out), "--cache-dir", str(COMET / "cac")]) == 0

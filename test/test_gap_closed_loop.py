@@ -6,10 +6,10 @@ the data really hold."""
 import pytest
 
 from glider_control.config import load_mission
+from glider_sim.engine.vehicle import config_path
+from glider_sim.gap.measured import write_table
 from glider_sim.gap.synthetic import generate_mission
 from glider_sim.gap.workflow import gap_shrink, gap_size, run_gap
-from glider_sim.measured import write_table
-from glider_sim.vehicle import config_path
 
 pytestmark = pytest.mark.slow              # closed-loop missions, each with a gap search
 

@@ -9,16 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glider_sim import dynamics as dyn
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.vehicle import config_path
 from glider_sim.gap import cost
 from glider_sim.gap import hindcast as hc
 from glider_sim.gap.data import load_measured
+from glider_sim.gap.measured import write_table
 from glider_sim.gap.report import write
 from glider_sim.gap.segment import segment
 from glider_sim.gap.synthetic import generate, generate_mission
 from glider_sim.gap.workflow import run_gap
-from glider_sim.measured import write_table
-from glider_sim.vehicle import config_path
 
 MISSION = Path(__file__).parent / "data" / "gap_yo_mission.yaml"
 

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from glider_sim.gap.measured import write_table
 from glider_sim.gap.synthetic import DETECTABLE, draw_hidden, generate, parameter_error
 from glider_sim.gap.workflow import run_gap
-from glider_sim.measured import write_table
 
 pytestmark = pytest.mark.slow              # a gap search per hidden effect
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glider_sim.cli import main as gap_main
+from glider_sim.cli.main import main as gap_main
 from glider_sim.gap.data import load_measured
 
 # the shared data sits beside the repository (../shared); GLIDER_SIM_SHARED names another place

@@ -9,18 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glider_sim.actuators import build_actuators
-from glider_sim.cli import main as gap_main
+from glider_sim.cli.main import main as gap_main
 from glider_sim.config import ConfigError
+from glider_sim.engine.actuators import build_actuators
+from glider_sim.engine.vehicle import config_path, load_vehicle
 from glider_sim.gap import hindcast as hc
 from glider_sim.gap.calibrate import parse_calibrate
 from glider_sim.gap.data import load_csv, load_measured
+from glider_sim.gap.measured import read_table, write_table
 from glider_sim.gap.search import WINGTIP_PHASES
 from glider_sim.gap.segment import segment
 from glider_sim.gap.synthetic import generate
 from glider_sim.gap.workflow import run_gap
-from glider_sim.measured import read_table, write_table
-from glider_sim.vehicle import config_path, load_vehicle
 
 DATA = Path(__file__).parent / "data"
 MISSION = DATA / "gap_yo_mission.yaml"
@@ -244,8 +244,8 @@ def test_pump_bias_and_mass_error_are_reported_ambiguous_on_tsukuyomi(tmp_path, 
 @pytest.mark.slow
 def test_bag_is_loaded_without_rclpy(tmp_path, zhou):
     ser = pytest.importorskip("rclpy.serialization")
-    from glider_msgs_py import convert
     from glider_msgs_py.bag import BagWriter
+    from glider_sim.ros import convert
     rows, meta = generate(MISSION, zhou, {}, seed=5)
     bag_dir = tmp_path / "bag"
     w = BagWriter(bag_dir)
@@ -289,7 +289,7 @@ def test_bag_is_loaded_without_rclpy(tmp_path, zhou):
 
 def test_longitudinal_model_matches_the_steady_solver(zhou):
     """Driven by the pitch of a 6-DOF steady glide, the longitudinal model returns its depth rate."""
-    from glider_sim.steady import solve_steady
+    from glider_sim.engine.steady import solve_steady
     P = zhou.param_vector()
     for pump, batt in ((-233.0, 8.5), (233.0, -8.5), (-120.0, 4.0)):
         s = solve_steady(zhou, pump, batt, density=1000.0)

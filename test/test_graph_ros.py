@@ -124,9 +124,10 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from glider_msgs_py import convert, names
+    from glider_msgs_py import names
+    from glider_sim.ros import convert
     domain = 42
-    proc = spawn([sys.executable, "-m", "glider_sim.nodes.actuator_node", "pump", "--ros-args",
+    proc = spawn([sys.executable, "-m", "glider_sim.ros.nodes.actuator_node", "pump", "--ros-args",
                   "-p", f"scenario:={YO}"], env=ros_env(domain), stdout=subprocess.PIPE,
                  stderr=subprocess.STDOUT, text=True)
     client = RosClient(domain)
@@ -176,7 +177,7 @@ def test_actuator_node_survives_nan_inf_and_out_of_range_commands():
 HANGING_SHUTDOWN = """
 import sys, time
 import rclpy.node
-from glider_sim.nodes import common
+from glider_sim.ros.nodes import common
 common.ACK_TIMEOUT_S = 0.5                     # the readers' wait; the stacks come 5 s after it
 class Stuck(rclpy.node.Node):
     def __init__(self):
@@ -192,8 +193,8 @@ def test_a_node_whose_shutdown_hangs_logs_its_stacks_before_the_launcher_kills_i
     """run_nodes arms faulthandler at the first Ctrl-C: a node still shutting down ACK_TIMEOUT_S +
     SHUTDOWN_REPORT_S later prints every thread's stack to its log, before the launcher's SIGKILL
     (STOP_TIMEOUT_S after SIGINT). A CI run (2026-12-19) lost a node that way with nothing in its log."""
-    from glider_sim.launcher import STOP_TIMEOUT_S
-    from glider_sim.nodes.common import ACK_TIMEOUT_S, SHUTDOWN_REPORT_S
+    from glider_sim.ros.launcher import STOP_TIMEOUT_S
+    from glider_sim.ros.nodes.common import ACK_TIMEOUT_S, SHUTDOWN_REPORT_S
     assert ACK_TIMEOUT_S + SHUTDOWN_REPORT_S < STOP_TIMEOUT_S
     log_path = tmp_path / "stuck.log"
     with open(log_path, "w") as log:
@@ -216,7 +217,7 @@ def test_a_node_whose_shutdown_hangs_logs_its_stacks_before_the_launcher_kills_i
 
 
 def test_failed_nodes_names_each_node_that_did_not_exit_cleanly_with_its_log_end(tmp_path):
-    from glider_sim.launcher import failed_nodes
+    from glider_sim.ros.launcher import failed_nodes
     (tmp_path / "glider1_pump_node.log").write_text("".join(f"line {k}\n" for k in range(100)))
     (tmp_path / "dynamics_node.log").write_text("fine\n")
     result = {"exit_codes": {"glider1/pump_node": -9, "dynamics_node": 0}, "logs": str(tmp_path)}
@@ -229,13 +230,13 @@ def test_failed_nodes_names_each_node_that_did_not_exit_cleanly_with_its_log_end
 def test_wrongly_typed_params_yaml_is_refused_naming_parameter_and_file(tmp_path):
     bad = params_file(tmp_path)
     bad.write_text(bad.read_text().replace("real_time_factor: 0.0", "real_time_factor: fast"))
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.nodes.dynamics_node", "--ros-args",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.ros.nodes.dynamics_node", "--ros-args",
                            "--params-file", str(bad), "-p", f"scenario:={YO}"],
                           env=ros_env(43), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "real_time_factor" in proc.stderr and "graph.params.yaml" in proc.stderr
     bad.write_text(params_file(tmp_path).read_text().replace(str(YO), str(tmp_path / "missing.yaml")))
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.nodes.schedule_node", "--ros-args",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.ros.nodes.schedule_node", "--ros-args",
                            "--params-file", str(bad)], env=ros_env(43), capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2 and "missing.yaml" in proc.stderr
@@ -244,7 +245,7 @@ def test_wrongly_typed_params_yaml_is_refused_naming_parameter_and_file(tmp_path
 # ---------------------------------------------------------------- lockstep runs through the graph
 def engine_trajectory(scenario_path=YO) -> dict:
     """The same scenario on the in-process engine, sampled every step: t -> (depth, pitch)."""
-    from glider_sim.scenario import ScenarioRunner, load_scenario
+    from glider_sim.engine.scenario import ScenarioRunner, load_scenario
     runner = ScenarioRunner(load_scenario(scenario_path), record=False)
     sim = runner.sim
     runner._fire()
@@ -257,7 +258,7 @@ def engine_trajectory(scenario_path=YO) -> dict:
 
 
 def run_graph(tmp_path, domain, single_process):
-    from glider_sim.launcher import failed_nodes, launch
+    from glider_sim.ros.launcher import failed_nodes, launch
     out = tmp_path / "bag"
     result = launch(params_file(tmp_path), out, single_process=single_process, timeout_s=240,
                     env={"ROS_DOMAIN_ID": str(domain)})
@@ -271,8 +272,8 @@ def multi_process_bag(tmp_path_factory):
 
 
 def graph_trajectory(bag) -> dict:
-    from glider_msgs_py import convert
     from glider_msgs_py.bag import decode_bag
+    from glider_sim.ros import convert
     out = {}
     for topic, _, _, msg in decode_bag(bag):
         if topic == "/glider/odom":
@@ -311,7 +312,7 @@ def test_multi_process_graph_bag_decodes_and_matches_engine(multi_process_bag):
 
 
 def actuator_nodes(scenario_path=YO) -> int:
-    from glider_sim.scenario import load_scenario
+    from glider_sim.engine.scenario import load_scenario
     return len(load_scenario(scenario_path).vehicle.actuators)
 
 
@@ -320,7 +321,7 @@ def test_multi_process_bag_holds_every_lockstep_message_once(multi_process_bag):
     topic (the unstamped depth at its tick's sim time): no message was lost to a recorder that
     subscribed late or fell behind."""
     from glider_msgs_py.bag import read_bag, stamp_ns
-    from glider_sim.lockstep import lockstep_gaps
+    from glider_sim.ros.lockstep import lockstep_gaps
     acks = [stamp_ns(d) for topic, _, _, d in read_bag(multi_process_bag) if topic == "/glider/tick_ack"]
     assert max(acks) > 500e9                                  # the whole yo, not a stub run
     assert lockstep_gaps(multi_process_bag, actuators=actuator_nodes()) == {}
@@ -333,7 +334,7 @@ def test_only_clock_and_the_sensors_have_volatile_writers(multi_process_bag):
     (test_multi_process_bag_holds_every_lockstep_message_once)."""
     from glider_msgs_py import names
     from glider_msgs_py.bag import bag_topics
-    from glider_sim.lockstep import volatile_writers
+    from glider_sim.ros.lockstep import volatile_writers
     topics = set(bag_topics(multi_process_bag))
     assert {"/clock", "/glider/tick_ack", "/glider/pump/cmd", "/glider/imu", "/glider/actuators"} <= topics
     volatile = {names.full_name(t) for t in names.VOLATILE_TOPICS} & topics
@@ -345,7 +346,7 @@ def test_lockstep_check_finds_a_lost_tick(multi_process_bag, tmp_path):
     """The completeness check itself: the same bag with one IMU message and one joint state
     left out is reported, with the tick."""
     from glider_msgs_py.bag import BagWriter, bag_topics, read_bag, stamp_ns
-    from glider_sim.lockstep import lockstep_gaps
+    from glider_sim.ros.lockstep import lockstep_gaps
     writer = BagWriter(tmp_path / "holed")
     for topic, type_name in bag_topics(multi_process_bag).items():
         writer.add_topic(topic, type_name)
@@ -366,7 +367,7 @@ def one_yo(tmp_path) -> Path:
     """slocum_yo.yaml with one yo instead of two (about 520 s of sim time)."""
     import yaml
 
-    from glider_sim.vehicle import config_path
+    from glider_sim.engine.vehicle import config_path
     data = yaml.safe_load(YO.read_text())
     data["cycles"] = 1
     data["vehicle"] = str(config_path(f"vehicles/{data['vehicle']}"))
@@ -380,8 +381,8 @@ def test_real_time_factor_paces_the_graph(tmp_path):
     takes at least 520 / 50 s (unpaced it takes about 5 s with start-up), and the paced graph does
     not stall either; the bag is still complete."""
     from glider_msgs_py.bag import read_bag, stamp_ns
-    from glider_sim.launcher import failed_nodes, launch
-    from glider_sim.lockstep import lockstep_gaps
+    from glider_sim.ros.launcher import failed_nodes, launch
+    from glider_sim.ros.lockstep import lockstep_gaps
     path = params_file(tmp_path, scenario=one_yo(tmp_path))
     path.write_text(path.read_text().replace("real_time_factor: 0.0", "real_time_factor: 50.0"))
     result = launch(path, tmp_path / "bag", timeout_s=240, env={"ROS_DOMAIN_ID": "47"})
@@ -394,7 +395,7 @@ def test_real_time_factor_paces_the_graph(tmp_path):
 
 
 def test_single_process_graph_matches_engine(tmp_path):
-    from glider_sim.lockstep import lockstep_gaps
+    from glider_sim.ros.lockstep import lockstep_gaps
     bag = run_graph(tmp_path, 45, single_process=True)
     assert_matches_engine(bag)
     assert lockstep_gaps(bag, actuators=actuator_nodes()) == {}       # the last tick too
@@ -416,7 +417,7 @@ def test_replay_publishes_the_same_messages_in_order(multi_process_bag):
     client.node.create_subscription(Imu, names.IMU, lambda m: got_imu.append(
         (m.header.stamp.sec, m.header.stamp.nanosec, m.angular_velocity.x)), qos)
     client.node.create_subscription(Float64, names.DEPTH, lambda m: got_depth.append(m.data), qos)
-    proc = spawn([sys.executable, "-m", "glider_sim.nodes.bag_player", "--ros-args",
+    proc = spawn([sys.executable, "-m", "glider_sim.ros.nodes.bag_player", "--ros-args",
                   "-p", f"bag:={multi_process_bag}", "-p", "rate:=0.0",
                   # the player waits that long (this client reads two of its topics): time for the
                   # client's readers to match its writers on a loaded machine
@@ -454,8 +455,8 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
     from rosgraph_msgs.msg import Clock
 
     from glider_msgs_py import names
-    from glider_sim.launcher import failed_nodes, launch
-    from glider_sim.lockstep import RECORDER_WINDOW_TICKS, lockstep_gaps
+    from glider_sim.ros.launcher import failed_nodes, launch
+    from glider_sim.ros.lockstep import RECORDER_WINDOW_TICKS, lockstep_gaps
     domain, out = 48, tmp_path / "bag"
     result = {}
     runner = threading.Thread(target=lambda: result.update(launch(params_file(tmp_path), out, timeout_s=300,
@@ -467,7 +468,7 @@ def test_a_stalled_recorder_holds_the_graph_back_and_nothing_is_lost(tmp_path):
     runner.start()
     recorder = None
     try:
-        recorder = _pid_of("glider_sim.nodes.recorder_node", f"output:={out}")
+        recorder = _pid_of("glider_sim.ros.nodes.recorder_node", f"output:={out}")
         assert client.spin(120, until=lambda: clock and clock[-1] >= 100), "the graph did not start"
         os.kill(recorder, signal.SIGSTOP)
         at_stop = clock[-1]                              # the recorder has written no further

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import yaml
 
-from glider_sim.launcher import graph_nodes, load_fleet
-from glider_sim.resources import config_path
+from glider_sim.ros.launcher import graph_nodes, load_fleet
+from glider_sim.ros.resources import config_path
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / "launch" / "glider_graph.launch.py"
 

@@ -1,9 +1,9 @@
-"""The lockstep protocol (glider_sim.lockstep) without DDS: events in, actions out."""
+"""The lockstep protocol (glider_sim.ros.lockstep) without DDS: events in, actions out."""
 import math
 
 import pytest
 
-from glider_sim import lockstep as ls
+from glider_sim.ros import lockstep as ls
 
 ACTUATORS = ("pump", "battery")
 

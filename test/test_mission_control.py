@@ -15,8 +15,8 @@ from glider_control.mission import MissionController, Observation, State
 from glider_control.pid import Pid, PidGains
 from glider_control.runner import Fault, MissionRunner
 from glider_sim.config import ConfigError
-from glider_sim.steady import solve_steady
-from glider_sim.vehicle import config_path, load_vehicle
+from glider_sim.engine.steady import solve_steady
+from glider_sim.engine.vehicle import config_path, load_vehicle
 
 MOORING = config_path("missions/virtual_mooring.yaml")
 SLOCUM = config_path("missions/slocum_mooring.yaml")
@@ -322,7 +322,7 @@ def test_bad_mission_yaml_is_refused_naming_the_field(field, tmp_path):
 
 @pytest.mark.slow
 def test_mission_cli_prints_the_summary_and_writes_the_plots(tmp_path, capsys):
-    from glider_sim.cli import main
+    from glider_sim.cli.main import main
     def one_short_cycle(d):
         d["mission"]["cycles"] = 1
         d["mission"]["states"]["sleep"]["duration_s"] = 600.0

@@ -54,7 +54,7 @@ def busy_cores(count: int = 2):
 def loaded_run(shallow_mission, tmp_path_factory):
     """The shallow mission through the multi-process graph, recorded, while two CPU-bound processes
     hold both cores from before the first node starts until the last one has exited."""
-    from glider_sim.launcher import failed_nodes, launch
+    from glider_sim.ros.launcher import failed_nodes, launch
     tmp = tmp_path_factory.mktemp("mission")
     params = tmp / "mission.params.yaml"
     params.write_text(PARAMS.read_text().replace("../missions/virtual_mooring.yaml", str(shallow_mission)))
@@ -81,7 +81,7 @@ def test_recording_on_a_loaded_machine_is_complete_and_opens_in_rosbags(loaded_r
     from rosbags.typesys import Stores, get_typestore
 
     from glider_msgs_py.bag import read_metadata
-    from glider_sim.lockstep import lockstep_gaps
+    from glider_sim.ros.lockstep import lockstep_gaps
     assert lockstep_gaps(loaded_run, actuators=3) == {}       # pump, battery, roll mass
     with AnyReader([loaded_run], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         counts = {}
@@ -146,7 +146,7 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
                       .replace("autostart: true", "autostart: false")
                       .replace("wait_for_recorder: true", "wait_for_recorder: false"))
     env = ros_env(domain)
-    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
+    procs = [spawn([sys.executable, "-m", f"glider_sim.ros.nodes.{module}", *args, "--ros-args",
                     "--params-file", str(params)], env=env, stdout=subprocess.DEVNULL,
                    stderr=subprocess.STDOUT)
              for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),

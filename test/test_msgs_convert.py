@@ -1,4 +1,4 @@
-"""glider_msgs_py.convert: NED/FRD engine values <-> REP-103/105 (map ENU, base_link FLU) messages."""
+"""glider_sim.ros.convert: NED/FRD engine values <-> REP-103/105 (map ENU, base_link FLU) messages."""
 import math
 
 import numpy as np
@@ -8,8 +8,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState, NavSatFix, NavSatStatus, Range
 
-from glider_msgs_py import convert as cv
-from glider_sim.state import VehicleState
+from glider_sim.engine.state import VehicleState
+from glider_sim.ros import convert as cv
 
 D = math.radians
 T_ENU_NED = np.array([[0.0, 1, 0], [1, 0, 0], [0, 0, -1]])

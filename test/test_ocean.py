@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from glider_sim import dynamics as dyn
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import Environment
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.simulator import Simulator, kernel_profile
+from glider_sim.engine.vehicle import config_path, load_vehicle
 from glider_sim.ocean import OceanFieldError
-from glider_sim.simulator import Simulator, kernel_profile
-from glider_sim.vehicle import config_path, load_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 LAT0, LON0 = 34.0, 139.5

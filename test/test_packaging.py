@@ -168,8 +168,8 @@ def test_pip_install_in_a_bare_venv_gives_a_working_cli(tmp_path):
     import json
     result = json.loads(out.stdout)
     assert result["speed_mps"] == __import__("pytest").approx(0.5466, abs=5e-4)   # Zhou 2012: 0.547 m/s
-    code = ("import rclpy, glider_sim.nodes.dynamics_node; "
-            "from glider_sim.resources import find_scenario; print(find_scenario('slocum_yo'))")
+    code = ("import rclpy, glider_sim.ros.nodes.dynamics_node; "
+            "from glider_sim.ros.resources import find_scenario; print(find_scenario('slocum_yo'))")
     probe = subprocess.run([str(venv / "bin/python"), "-c", code],
                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert probe.returncode == 0, probe.stderr[-3000:]

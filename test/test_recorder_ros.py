@@ -175,7 +175,7 @@ def test_record_then_sigint_gives_complete_bag(tmp_path, monkeypatch):
     with _ros(domain, monkeypatch, "test_pub_sigint") as (node, executor):
         pubs = _make_publishers(node)
         try:
-            proc = _spawn("glider_sim.nodes.recorder_node",
+            proc = _spawn("glider_sim.ros.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path)
             # on its own, the recorder takes and writes at idle priority (its main thread); its DDS
@@ -246,7 +246,7 @@ def test_a_clock_sent_before_the_recorder_matched_its_writer_is_recorded(tmp_pat
         node.create_subscription(Header, RECORDER_PROGRESS, lambda m: progress.append(
             m.stamp.sec * NS + m.stamp.nanosec), latched_qos())
         try:
-            proc = _spawn("glider_sim.nodes.recorder_node",
+            proc = _spawn("glider_sim.ros.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _spin_until(executor, lambda: "recorder_node" in node.get_node_names(), 25.0, proc, log_path,
                         "the recorder in the graph")
@@ -274,7 +274,7 @@ def test_unstamped_messages_taken_before_clock_is_subscribed_wait_for_its_histor
     with _ros(domain, monkeypatch, "test_clock_after_depth") as (node, executor):
         depth_pub = node.create_publisher(Float64, DEPTH, recorded_qos(100))
         try:
-            proc = _spawn("glider_sim.nodes.recorder_node",
+            proc = _spawn("glider_sim.ros.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 5.0}, domain, log_path)
             _spin_until(executor, lambda: depth_pub.get_subscription_count() >= 1, 25.0, proc, log_path,
                         "the recorder's depth subscription")
@@ -308,7 +308,7 @@ def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):
     with _ros(domain, monkeypatch, "test_pub_sigkill") as (node, executor):
         pubs = _make_publishers(node)
         try:
-            proc = _spawn("glider_sim.nodes.recorder_node",
+            proc = _spawn("glider_sim.ros.nodes.recorder_node",
                           {"output": bag_dir, "topics": f"[{CLOCK},{DEPTH}]",
                            "chunk_period_s": 1.0, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path, imu=False)
@@ -338,7 +338,7 @@ def test_sigkill_keeps_flushed_chunks(tmp_path, monkeypatch):
 def test_a_stalled_recorder_is_killed_and_its_bag_repaired(tmp_path, monkeypatch):
     """The launcher's stop: a recorder that makes no progress at all (here SIGSTOPped) for
     `stall_s` is SIGKILLed, and its bag is repaired into one that third-party readers open."""
-    from glider_sim.launcher import stop_recorder
+    from glider_sim.ros.launcher import stop_recorder
     domain, ticks = 76, 40
     bag_dir = tmp_path / "stalled"
     log_path = tmp_path / "recorder.log"
@@ -346,7 +346,7 @@ def test_a_stalled_recorder_is_killed_and_its_bag_repaired(tmp_path, monkeypatch
     with _ros(domain, monkeypatch, "test_pub_stall") as (node, executor):
         pubs = _make_publishers(node)
         try:
-            proc = _spawn("glider_sim.nodes.recorder_node",
+            proc = _spawn("glider_sim.ros.nodes.recorder_node",
                           {"output": bag_dir, "discovery_period_s": 0.2}, domain, log_path)
             _wait_recorder(executor, pubs, proc, log_path)
             _publish_ticks(node, executor, pubs, ticks)
@@ -391,7 +391,7 @@ def _play(tmp_path, monkeypatch, domain, bag_path, params, expected):
     with _ros(domain, monkeypatch, f"test_sub_{domain}") as (node, executor):
         got = _collect(node)
         try:
-            proc = _spawn("glider_sim.nodes.bag_player", {"bag": bag_path, **params}, domain, log_path)
+            proc = _spawn("glider_sim.ros.nodes.bag_player", {"bag": bag_path, **params}, domain, log_path)
             _spin_until(executor, lambda: proc.poll() is not None, 25.0, None, log_path,
                         "the player to finish")
             assert proc.returncode == 0, _log(log_path)
@@ -449,10 +449,10 @@ def test_replay_recorded_clock_at_rate(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("module, params", [
-    ("glider_sim.nodes.recorder_node", {}),
-    ("glider_sim.nodes.recorder_node", {"chunk_period_s": "fast"}),
-    ("glider_sim.nodes.bag_player", {}),
-    ("glider_sim.nodes.bag_player", {"bag": "/nonexistent/bag"}),
+    ("glider_sim.ros.nodes.recorder_node", {}),
+    ("glider_sim.ros.nodes.recorder_node", {"chunk_period_s": "fast"}),
+    ("glider_sim.ros.nodes.bag_player", {}),
+    ("glider_sim.ros.nodes.bag_player", {"bag": "/nonexistent/bag"}),
 ])
 def test_bad_parameters_exit_2(tmp_path, module, params):
     if "chunk_period_s" in params:

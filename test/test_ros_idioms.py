@@ -15,7 +15,7 @@ MISSION = ROOT / "config/missions/virtual_mooring.yaml"
 
 
 def node_cmd(module: str, *args: str) -> list[str]:
-    return [sys.executable, "-m", f"glider_sim.nodes.{module}", *args]
+    return [sys.executable, "-m", f"glider_sim.ros.nodes.{module}", *args]
 
 
 def call(client, cli, request, timeout=30.0):
@@ -43,7 +43,7 @@ def test_every_parameter_of_every_node_has_a_description_a_type_and_its_range(tm
     from std_msgs.msg import Float64
 
     from glider_msgs_py.bag import BagWriter
-    from glider_sim.lockstep import MAX_WINDOW_TICKS
+    from glider_sim.ros.lockstep import MAX_WINDOW_TICKS
     domain = 64
     bag = tmp_path / "tiny"          # one message on a hidden topic (unrecorded): the player waits
     writer = BagWriter(bag)
@@ -185,7 +185,7 @@ def test_the_recorder_batch_take_still_returns_raw_bytes_and_the_source_timestam
     from std_msgs.msg import Float64
 
     from glider_msgs_py import names
-    from glider_sim.nodes.recorder_node import take_raw
+    from glider_sim.ros.nodes.recorder_node import take_raw
     client = RosClient(66)
     try:
         reader = client.node.create_subscription(Float64, "depth", lambda _m: None, names.reliable_qos(),

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from glider_sim.config import ConfigError, Section
-from glider_sim.environment import Environment
-from glider_sim.sensors import SensorSuite
-from glider_sim.state import VehicleState
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.sensors import SensorSuite
+from glider_sim.engine.state import VehicleState
 
 ENV = Environment.from_config(Section({
     "density": {"kind": "table", "depth_m": [0, 100, 1000], "density_kgm3": [1022, 1026, 1028]},

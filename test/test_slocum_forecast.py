@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from glider_control.slocum.forecast import Spec, geojson, run_member, summarise
 from glider_control.slocum.run import Start
+from glider_sim.forecast.slocum import Spec, geojson, run_member, summarise
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "test" / "data" / "slocum" / "missions" / "small.mi"
@@ -45,7 +45,7 @@ def test_forecast_cli_on_dask(tmp_path):
     args = ["forecast", "--slocum", SMALL, "--vehicle", G2, "--start-lat", "54.34", "--start-lon", "7.41667",
             "--start-time", "2019-08-21T13:54:06Z", "--water-depth", "30", "--current", "0.05", "0.0",
             "--hours", "0.3", "--members", "4", "--workers", "1", "--out", tmp_path]
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", *map(str, args)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     gj = json.loads((tmp_path / "slocum_forecast.geojson").read_text())

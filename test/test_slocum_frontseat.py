@@ -8,7 +8,7 @@ import pytest
 
 from glider_control.slocum.frontseat import Frontseat
 from glider_control.slocum.reader import read_mission
-from glider_sim.scenario import load_scenario
+from glider_sim.engine.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "test/data/slocum/missions/small.mi"      # yo 2-20 m (altitude 4 m), 4 half cycles, quit
@@ -40,7 +40,7 @@ def test_one_cycle_per_u_cycle_time_with_the_commands_in_engine_units():
 
 
 def test_the_yo_on_the_engine_turns_at_its_depth_targets_and_quits():
-    from glider_sim.simulator import Simulator
+    from glider_sim.engine.simulator import Simulator
     sc, fs = frontseat()
     sim = Simulator(sc.vehicle, sc.environment, seed=0)
     init = dict(sc.initial)

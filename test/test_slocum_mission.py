@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from glider_control.slocum.reader import ddmm_to_deg, read_mission
-from glider_control.slocum.replay import inflections, metrics
 from glider_control.slocum.run import SlocumRun, Start
+from glider_sim.engine.vehicle import load_vehicle
 from glider_sim.gap.flight_model import FlightParams
-from glider_sim.vehicle import load_vehicle
+from glider_sim.gap.slocum_replay import inflections, metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "test" / "data" / "slocum"
@@ -64,7 +64,7 @@ def test_cli_writes_dbd_named_table_and_plots(tmp_path):
     args = ["mission", "--slocum", DATA / "missions" / "small.mi", "--vehicle", G2, "--start-lat", "54.3333",
             "--start-lon", "7.41667", "--start-time", "2019-08-21T13:54:06Z", "--hours", "0.5",
             "--water-depth", "30", "--out", out]
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", *map(str, args)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     header, col = read_csv(out / "flight.csv")
@@ -80,7 +80,7 @@ def test_cli_writes_dbd_named_table_and_plots(tmp_path):
 
 
 def test_cli_refuses_a_bad_mission_naming_file_and_line(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", "mission", "--slocum",
                            str(DATA / "missions" / "bad_enum.mi"), "--start-lat", "54", "--start-lon", "7",
                            "--start-time", "2019-08-21T00:00:00", "--out", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
@@ -94,7 +94,7 @@ def test_replay_of_comet_156_against_the_real_file(tmp_path):
     simulated ones are checked against the issue's targets where the replay meets them (time underwater,
     top inflection depth)."""
     out = tmp_path / "156"
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", "mission", "--slocum",
                            str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
                            str(COMET / "dbd" / "comet-2019-222-02-156.[de]bd"), "--out", str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -123,7 +123,7 @@ def test_held_out_replay_of_156_with_the_trim_of_034(tmp_path):
     targets that this replay meets: inflection depths within 2 m, dive half cycles and time underwater
     within 5 %, surfacing error at most 10 % of the distance made good."""
     out = tmp_path / "156"
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", "mission", "--slocum",
                            str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
                            str(COMET / "dbd" / "comet-2019-222-02-156.[de]bd"), "--trim-from",
                            str(COMET / "dbd" / "comet-2019-218-00-034.[de]bd"), "--out", str(out)],
@@ -143,7 +143,7 @@ def test_held_out_replay_of_156_with_the_trim_of_034(tmp_path):
 
 def test_trim_from_a_missing_file_is_refused_naming_it(tmp_path):
     """--trim-from files that do not exist stop the run with exit code 2 and an error that names them."""
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli.main", "mission", "--slocum",
                            str(DATA / "missions" / "small.mi"), "--start-lat", "54.3", "--start-lon", "7.4",
                            "--start-time", "2019-08-21T13:54:06Z", "--hours", "0.1",
                            "--trim-from", str(tmp_path / "nothing-*.[de]bd"), "--out", str(tmp_path / "o")],

@@ -109,7 +109,7 @@ def test_a_refused_mission_file_leaves_mission_node_up_with_the_error_in_its_sta
     with pytest.raises(MissionError) as refused:
         read_mission(BAD / name)
     assert refused.value.field == field
-    proc = spawn([sys.executable, "-m", "glider_sim.nodes.mission_node", "--ros-args", "--params-file",
+    proc = spawn([sys.executable, "-m", "glider_sim.ros.nodes.mission_node", "--ros-args", "--params-file",
                   str(params(tmp_path, BAD / name))], env=ros_env(domain), stdout=subprocess.DEVNULL,
                  stderr=subprocess.STDOUT)
     client = RosClient(domain)
@@ -145,7 +145,7 @@ def test_start_and_abort_services_drive_the_slocum_mission(tmp_path):
     path = params(tmp_path, NSB3, **{"autostart: true": "autostart: false",
                                      "wait_for_recorder: true": "wait_for_recorder: false"})
     env = ros_env(domain)
-    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
+    procs = [spawn([sys.executable, "-m", f"glider_sim.ros.nodes.{module}", *args, "--ros-args",
                     "--params-file", str(path)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
              for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
                                   ("actuator_node", ["rudder"]), ("mission_node", []), ("dynamics_node", []))]

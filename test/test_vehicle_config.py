@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from glider_sim import dynamics as dyn
-from glider_sim.actuators import build_actuators
 from glider_sim.config import ConfigError
-from glider_sim.simulator import Simulator
-from glider_sim.vehicle import config_path, load_vehicle
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.actuators import build_actuators
+from glider_sim.engine.simulator import Simulator
+from glider_sim.engine.vehicle import config_path, load_vehicle
 
 TSUKUYOMI = config_path("vehicles/tsukuyomi.yaml")
 ZHOU = config_path("vehicles/slocum_zhou.yaml")

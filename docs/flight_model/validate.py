@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from glider_sim.engine.vehicle import config_path, load_vehicle
 from glider_sim.gap import flight_model as fm
 from glider_sim.gap.data import load_measured
-from glider_sim.vehicle import config_path, load_vehicle
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "slocum"   # ../shared beside the repo
 COMET = DATA / "comet2019" / "dbd"

@@ -30,10 +30,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
+from glider_sim.engine.vehicle import config_path, load_vehicle  # noqa: E402
+from glider_sim.gap.measured import write_table  # noqa: E402
 from glider_sim.gap.synthetic import generate_mission  # noqa: E402
 from glider_sim.gap.workflow import run_gap  # noqa: E402
-from glider_sim.measured import write_table  # noqa: E402
-from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 CARRIED = "ocean_current"            # in both missions' environments: the data really carry it
 

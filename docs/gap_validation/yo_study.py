@@ -24,10 +24,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
+from glider_sim.engine.vehicle import config_path, load_vehicle  # noqa: E402
+from glider_sim.gap.measured import write_table  # noqa: E402
 from glider_sim.gap.synthetic import DETECTABLE, draw_hidden, generate, parameter_error  # noqa: E402
 from glider_sim.gap.workflow import run_gap  # noqa: E402
-from glider_sim.measured import write_table  # noqa: E402
-from glider_sim.vehicle import config_path, load_vehicle  # noqa: E402
 
 MISSION = ROOT / "test" / "data" / "gap_yo_mission.yaml"
 EFFECTS = sorted(DETECTABLE)

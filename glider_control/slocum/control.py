@@ -18,10 +18,9 @@ import math
 import time
 from dataclasses import dataclass
 
-from glider_sim.frames import latlon_from_local, local_from_latlon, wrap_pi
-
-from . import reader as R
-from .reader import Behavior, Mission
+from glider_control.slocum import reader as R
+from glider_control.slocum.reader import Behavior, Mission
+from glider_sim.engine.frames import latlon_from_local, local_from_latlon, wrap_pi
 
 UNINITED, WAITING, ACTIVE, COMPLETE = 1, 2, 3, 4          # behaviour states as the glider logs them
 STATE_NAMES = {UNINITED: "uninited", WAITING: "waiting for activation", ACTIVE: "active",

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import math
 
-from .control import STATE_NAMES, LayeredControl
-from .reader import Mission
-from .run import Channel
+from glider_control.slocum.control import STATE_NAMES, LayeredControl
+from glider_control.slocum.reader import Mission
+from glider_control.slocum.run import Channel
 
 
 class Frontseat:

@@ -7,14 +7,13 @@ import math
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
-from glider_sim import dynamics as dyn
+from glider_control.slocum.control import SURFACE_DEPTH_M, LayeredControl
+from glider_control.slocum.reader import Mission, deg_to_ddmm
 from glider_sim.config import Section
-from glider_sim.environment import NO_SEABED_M, Environment
-from glider_sim.frames import latlon_from_local
-from glider_sim.simulator import Simulator
-
-from .control import SURFACE_DEPTH_M, LayeredControl
-from .reader import Mission, deg_to_ddmm
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.environment import NO_SEABED_M, Environment
+from glider_sim.engine.frames import latlon_from_local
+from glider_sim.engine.simulator import Simulator
 
 
 def epoch_seconds(iso: str) -> float:

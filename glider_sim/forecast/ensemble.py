@@ -16,7 +16,7 @@ import sys
 import time
 from contextlib import contextmanager
 
-from .member import ForecastSetup, load_base, member_result, run_member, setup_paths
+from glider_sim.forecast.member import ForecastSetup, load_base, member_result, run_member, setup_paths
 
 
 @contextmanager

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError, Section, load_yaml
-from ..environment import Environment
-from ..ocean.error import CurrentErrorModel, std_from_dives
-from ..ocean.field import OceanField, attach_ocean
-from ..ocean.netcdf import OceanFieldError, parse_time
-from ..vehicle import parse_vehicle
-from .posterior import draw_vehicle_raw, read_posterior
+from glider_sim.config import ConfigError, Section, load_yaml
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.vehicle import parse_vehicle
+from glider_sim.forecast.posterior import draw_vehicle_raw, read_posterior
+from glider_sim.ocean.error import CurrentErrorModel, std_from_dives
+from glider_sim.ocean.field import OceanField, attach_ocean
+from glider_sim.ocean.netcdf import OceanFieldError, parse_time
 
 FORECAST_STREAM, TRUTH_STREAM = 0, 1
 
@@ -132,7 +132,7 @@ def load_base(setup: ForecastSetup) -> Base:
 
 
 def _bare_spec(source: str, env: Environment):
-    from ..ocean.field import OceanSpec, Region
+    from glider_sim.ocean.field import OceanSpec, Region
 
     return OceanSpec(
         None, None, None, Region(env.origin_lat_deg, env.origin_lon_deg, 1.0), None, 300.0, None, source

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .stats import outline
+from glider_sim.forecast.stats import outline
 
 COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError, load_yaml
+from glider_sim.config import ConfigError, load_yaml
 
 
 def read_posterior(vehicle_path: str | Path) -> dict[str, tuple[float, float]]:

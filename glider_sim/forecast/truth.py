@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .ensemble import collect, submit
-from .member import ForecastSetup, load_base, setup_paths
-from .stats import METHODS, ellipse, mahalanobis2, surfacing_table
+from glider_sim.forecast.ensemble import collect, submit
+from glider_sim.forecast.member import ForecastSetup, load_base, setup_paths
+from glider_sim.forecast.stats import METHODS, ellipse, mahalanobis2, surfacing_table
 
 
 def seed_setup(
@@ -109,7 +109,7 @@ def shallow_variant(
     heavy (-400 cc), so one cycle takes ~2.7 h instead of ~9.3 h: for quick truth checks and tests."""
     import yaml
 
-    from ..vehicle import config_path
+    from glider_sim.engine.vehicle import config_path
 
     mission_path = Path(mission_path)
     d = yaml.safe_load(mission_path.read_text())

@@ -27,9 +27,9 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..config import ConfigError
-from ..priors import CALIBRATABLE
-from .search import Evaluator, Search, progress
+from glider_sim.config import ConfigError
+from glider_sim.engine.priors import CALIBRATABLE
+from glider_sim.gap.search import Evaluator, Search, progress
 
 HOLD_SD_RATIO = 0.5       # fitted only if the posterior sd is below half the prior sd
 CORRELATED = 0.9
@@ -47,7 +47,7 @@ TRIM = ("neutral_volume_m3", "battery_neutral_position_m", "cg_y_mm")   # set pe
 
 def parse_calibrate(text: str | None) -> tuple:
     """`--calibrate` names: 'auto' (what the vehicle has priors for and the data can identify), or a
-    comma-separated list of calibratable parameters (glider_sim.priors.CALIBRATABLE)."""
+    comma-separated list of calibratable parameters (glider_sim.engine.priors.CALIBRATABLE)."""
     if not text:
         return ()
     names = []

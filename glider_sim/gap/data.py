@@ -11,11 +11,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 
-from ..actuators import ACTUATOR_COLUMNS
-from ..config import ConfigError
-from ..frames import euler_from_quaternion, local_from_latlon, wrap_360
-from ..measured import COLUMNS, read_table
+from glider_msgs_py.bag.definitions import message_definition
+from glider_msgs_py.bag.reader import read_bag
+from glider_sim.config import ConfigError
+from glider_sim.engine.actuators import ACTUATOR_COLUMNS
+from glider_sim.engine.frames import euler_from_quaternion, local_from_latlon, wrap_360
+from glider_sim.gap.measured import COLUMNS, read_table
 
 CONTINUOUS = tuple(c for c in COLUMNS if c not in ("time_s", "lat_deg", "lon_deg"))
 MAX_GAP_S = 120.0            # gaps longer than this stay NaN after alignment
@@ -102,7 +106,7 @@ def align(streams: dict[str, tuple[np.ndarray, np.ndarray]], fixes: tuple[np.nda
 # ---- CSV -------------------------------------------------------------------------------------
 
 def load_csv(path: str | Path) -> Measured:
-    """A measured-data table (glider_sim.measured); any subset of columns, NaN = not measured."""
+    """A measured-data table (glider_sim.gap.measured); any subset of columns, NaN = not measured."""
     data, meta = read_table(path)
     unknown = [c for c in data if c not in COLUMNS]
     if unknown:
@@ -119,13 +123,9 @@ def load_csv(path: str | Path) -> Measured:
 # ---- bags (no rclpy: mcap-ros2-support decoding) ---------------------------------------------
 
 def _bag_messages(path: Path):
-    """(topic, log_time_s, decoded message) of a bag, read by glider_msgs_py.bag.read_bag (a recording
+    """(topic, log_time_s, decoded message) of a bag, read by glider_msgs_py.bag.reader.read_bag (a recording
     cut short keeps its complete chunks) and decoded without rclpy by mcap_ros2's decoder from the
     installed message definitions."""
-    from mcap.records import Schema
-    from mcap_ros2.decoder import DecoderFactory
-
-    from glider_msgs_py.bag import message_definition, read_bag
     factory, decoders = DecoderFactory(), {}
     for topic, type_name, log_time_ns, data in read_bag(path):
         if type_name not in decoders:

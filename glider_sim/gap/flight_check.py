@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from . import hindcast as hc
+from glider_sim.gap import hindcast as hc
 
 FLY_FACTOR = 3.0          # a depth-rate misfit beyond 3 noise levels is not noise
 PITCH_FACTOR = 8.0        # a pitch misfit beyond 8 gap floors: the model does not fly (see above)

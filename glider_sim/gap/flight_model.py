@@ -23,7 +23,7 @@ API (part B of issue 22 starts its calibration from estimate_trim):
         and the vertical-velocity balance of the steady model, which fits V_g (at the vehicle's mass), K_D0
         and, if asked, ε. `rows` (bool mask) restricts the rows (e.g. a calibration half).
         Trim.values / Trim.stderr: {neutral_volume_m3, battery_neutral_position_m, K_D0[,
-        compressibility_per_pa]} in glider_sim.priors.CALIBRATABLE names and units; Trim.pitch_fit:
+        compressibility_per_pa]} in glider_sim.engine.priors.CALIBRATABLE names and units; Trim.pitch_fit:
         {T1, T2, T3} with Trim.pitch_stderr; Trim.pitch_rows / ballast_rows: the data rows used;
         Trim.apply(vehicle) -> a Vehicle with the trim written in.
 
@@ -48,11 +48,11 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 from scipy.optimize.elementwise import find_root
 
-from ..config import ConfigError
-from ..vehicle import Vehicle, parse_vehicle
-from .data import Measured
-from .hindcast import _filled, settled_rows
-from .segment import segment
+from glider_sim.config import ConfigError
+from glider_sim.engine.vehicle import Vehicle, parse_vehicle
+from glider_sim.gap.data import Measured
+from glider_sim.gap.hindcast import _filled, settled_rows
+from glider_sim.gap.segment import segment
 
 G = 9.81
 MIN_DEPTH_M = 5.0          # rows shallower than this are left out (surface waves, the pump's surface moves)
@@ -353,7 +353,7 @@ class Trim:
 
     def apply(self, vehicle: Vehicle) -> Vehicle:
         """A copy of `vehicle` with this trim written where the vehicle file keeps each value."""
-        from ..priors import write_calibration
+        from glider_sim.engine.priors import write_calibration
         raw = copy.deepcopy(vehicle.raw)
         write_calibration(raw, vehicle, self.values)
         return parse_vehicle(raw, vehicle.source)
@@ -479,7 +479,7 @@ def hindcast_products(m: Measured, vehicle: Vehicle, model: str = "dynamic") -> 
     """What `glider-sim hindcast` writes as its flight columns: the calibrated pitch-driven `model` where the
     data allow it, else the 6-DOF run's; returns (products or None, {"columns": column -> source,
     "flight_model": Products.summary() or {"not_used": why}})."""
-    from .hindcast import FLIGHT_PRODUCTS
+    from glider_sim.gap.hindcast import FLIGHT_PRODUCTS
     try:
         products = flight_products(m, vehicle, model)
     except (ConfigError, ValueError, ArithmeticError) as exc:

@@ -36,14 +36,14 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.optimize.elementwise import find_root
 from scipy.stats import median_abs_deviation
 
-from .. import dynamics as dyn
-from ..effects import resolve_effects
-from ..frames import rotation, wrap_180, wrap_360
-from ..simulator import PROFILE_DZ_M
-from ..vehicle import Vehicle
-from .cost import STEP_BUDGET_PER_S, RunCost
-from .data import Measured
-from .segment import Segments
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.effects import resolve_effects
+from glider_sim.engine.frames import rotation, wrap_180, wrap_360
+from glider_sim.engine.simulator import PROFILE_DZ_M
+from glider_sim.engine.vehicle import Vehicle
+from glider_sim.gap.cost import STEP_BUDGET_PER_S, RunCost
+from glider_sim.gap.data import Measured
+from glider_sim.gap.segment import Segments
 
 WINDOW_S = 600.0           # hindcast window length
 BURN_IN_S = 60.0           # fit-run windows: rows left out while a candidate's equilibrium settles
@@ -92,7 +92,7 @@ class ModelSpec:
 
 
 def model_spec(vehicle: Vehicle, effects: dict, calibration: dict | None = None) -> ModelSpec:
-    """Kernel parameters of `vehicle` (its own effects, then the `calibration` values, glider_sim.priors) with
+    """Kernel parameters of `vehicle` (its own effects, then the `calibration` values, engine.priors) with
     `effects` applied through the effect registry."""
     t = resolve_effects(vehicle, effects, calibration)
     P = t.params
@@ -150,7 +150,7 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
     """u_in at each row: true pump m³ and battery m (reported + effect offsets), lateral battery / roll
     mass m, true wingtip and rudder rad (the kernel loop interpolates between rows, _run_windows).
     Missed wingtip steps: each executed step loses the fraction f, so true = w₀ + (1 − f)(reported − w₀)
-    (glider_sim.actuators.WingtipStepper)."""
+    (glider_sim.engine.actuators.WingtipStepper)."""
     pump, batt = _filled(m.col("pump_cc")), _filled(m.col("battery_mm"))
     roll_mass, wing = _filled(m.col("roll_mass_mm")), _filled(m.col("wingtip_deg"))
     rudder = _filled(m.col("rudder_deg"))
@@ -175,7 +175,7 @@ def kernel_inputs(m: Measured, vehicle: Vehicle, spec: ModelSpec) -> np.ndarray:
 
 def wingtip_true(reported: np.ndarray, fraction: float, step_deg: float, phase: float = 0.0) -> np.ndarray:
     """True wingtip deflection from the reported step count, replaying the stepper's deterministic
-    missed-pulse accumulator (glider_sim.actuators.WingtipStepper): each executed pulse adds f, and each
+    missed-pulse accumulator (engine.actuators.WingtipStepper): each executed pulse adds f, and each
     time the sum reaches 1 a pulse is lost; the true position starts at the reported one, the
     accumulator at `phase` (in [0, 1))."""
     steps = np.round(reported / step_deg).astype(np.int64)
@@ -456,11 +456,11 @@ LIGHT_DAMPING = 0.1
 
 def observed_phases(m: Measured, vehicle: Vehicle, seg: Segments) -> set:
     """Flight phases where the hindcast runs the turn-rate observer (_observe_turn_rate): those whose measured
-    glide (median pitch and depth rate), flown by this vehicle (glider_sim.steady.flown_settings: whatever
+    glide (median pitch and depth rate), flown by this vehicle (engine.steady.flown_settings: whatever
     its trim and ballast), has a lightly damped oscillation (least_damped_oscillation, ζ < LIGHT_DAMPING).
     An open-loop replay of inputs logged every few seconds cannot phase such a mode, which the onboard
     controller damped; a well-damped flight needs no observer."""
-    from ..steady import flown_settings, least_damped_oscillation
+    from glider_sim.engine.steady import flown_settings, least_damped_oscillation
     out = set()
     density = m.col("density_kgm3")
     rate = np.gradient(_filled(m.col("depth_m")), m.t) if len(m.t) > 1 else np.zeros(len(m.t))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from . import hindcast as hc
+from glider_sim.gap import hindcast as hc
 
 RATE_CHANNELS = ("depth", "heading")      # these residuals integrate a rate error: analyse their rate
 

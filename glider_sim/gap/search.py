@@ -26,8 +26,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import median_abs_deviation
 
-from ..effects import REGISTRY, EffectSpec
-from . import hindcast as hc
+from glider_sim.engine.effects import REGISTRY, EffectSpec
+from glider_sim.gap import hindcast as hc
 
 IC_THRESHOLD = 6.0
 GAP_FACTOR = 1.5
@@ -49,7 +49,7 @@ UNITS = {"depth": "m", "pitch": "deg", "roll": "deg", "heading": "deg", "speed":
 
 @dataclass(frozen=True)
 class Candidate:
-    """One searchable effect, a view of its registry entry (glider_sim.effects): the fitted parameters with
+    """One searchable effect, a view of its registry entry (engine.effects): the fitted parameters with
     their scale (a typical detectable size), bounds and prior, and whether the hindcast must re-simulate
     ('dynamic') or the effect acts on the outputs only ('analytic': sensor offsets, current, compass)."""
     spec: EffectSpec

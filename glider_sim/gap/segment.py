@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .data import Measured
+from glider_sim.gap.data import Measured
 
 PHASES = ("surface", "dive", "climb", "rest")
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Section, load_yaml
-from ..effects import REGISTRY
-from ..environment import Environment
-from ..scenario import ScenarioRunner, load_scenario
-from ..vehicle import Vehicle, parse_vehicle
+from glider_sim.config import Section, load_yaml
+from glider_sim.engine.effects import REGISTRY
+from glider_sim.engine.environment import Environment
+from glider_sim.engine.scenario import ScenarioRunner, load_scenario
+from glider_sim.engine.vehicle import Vehicle, parse_vehicle
 
 # Realistic noise (Slocum-class): pressure 0.02 dbar rms with 0.01 dbar resolution (~2 cm); attitude
 # 0.1 deg rms; compass 0.5 deg rms; GPS 5 m rms per axis, a fix every 10 s after 30 s acquisition.
@@ -92,7 +92,7 @@ def generate_mission(mission_path: str | Path, effects: dict, seed: int = 0, cyc
 
 
 # Detectability thresholds on the hidden-effect test mission (test/data/gap_yo_mission.yaml: Zhou's
-# Slocum, 1.5 h of 0-120 m yos, 5 s rows, SENSOR_NOISE), declared with each effect in glider_sim.effects.
+# Slocum, 1.5 h of 0-120 m yos, 5 s rows, SENSOR_NOISE), declared with each effect in engine.effects.
 # Above these the workflow names the effect, recovers its parameters within 20 % and closes >= 80 % of the
 # gap (test_gap_hidden.py); magnitudes are drawn between 1x and 3x the threshold.
 DETECTABLE = {name: spec.detectable for name, spec in REGISTRY.items()}

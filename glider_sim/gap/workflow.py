@@ -10,18 +10,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..actuators import ACTUATOR_COLUMNS
-from ..config import ConfigError
-from ..priors import CALIBRATABLE, keep_class_priors, write_calibration
-from ..vehicle import Vehicle
-from . import flight_check
-from . import hindcast as hc
-from .calibrate import calibrate, parse_calibrate
-from .cost import verdict_note
-from .data import Measured, load_measured
-from .flight_model import estimate_trim
-from .locate import locate, residual_shape
-from .search import (
+from glider_sim.config import ConfigError
+from glider_sim.engine.actuators import ACTUATOR_COLUMNS
+from glider_sim.engine.priors import CALIBRATABLE, keep_class_priors, write_calibration
+from glider_sim.engine.vehicle import Vehicle
+from glider_sim.gap import flight_check
+from glider_sim.gap import hindcast as hc
+from glider_sim.gap.calibrate import calibrate, parse_calibrate
+from glider_sim.gap.cost import verdict_note
+from glider_sim.gap.data import Measured, load_measured
+from glider_sim.gap.flight_model import estimate_trim
+from glider_sim.gap.locate import locate, residual_shape
+from glider_sim.gap.search import (
     AMBIGUITY_COS,
     AMBIGUITY_IC,
     CANDIDATE,
@@ -38,7 +38,7 @@ from .search import (
     progress,
     with_spread,
 )
-from .segment import segment
+from glider_sim.gap.segment import segment
 
 MAX_EFFECTS = 4
 TRIM_HOURS = 1.0          # the trim is estimated on the record's first hour (a pilot trims on first dives)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError
+from glider_sim.config import ConfigError
 
 DIVE_EAST_COLUMNS = ("current_east_mps", "water_vx_mps", "m_water_vx")  # m_water_vx: Slocum's own estimate
 DIVE_NORTH_COLUMNS = ("current_north_mps", "water_vy_mps", "m_water_vy")

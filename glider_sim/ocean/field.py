@@ -19,11 +19,10 @@ import gsw
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from ..config import ConfigError, Section
-from ..profile import PROF_CE, PROF_CN, PROF_PRES, PROF_RHO, PROF_TEMP
-from .error import CurrentError, CurrentErrorModel, std_from_dives
-from .grid import ProfileGrid
-from .netcdf import (
+from glider_sim.config import ConfigError, Section
+from glider_sim.ocean.error import CurrentError, CurrentErrorModel, std_from_dives
+from glider_sim.ocean.grid import ProfileGrid
+from glider_sim.ocean.netcdf import (
     OceanFieldError,
     depth_axis,
     find_coord,
@@ -39,8 +38,9 @@ from .netcdf import (
     time_axis,
     wrap_lon,
 )
+from glider_sim.profile import PROF_CE, PROF_CN, PROF_PRES, PROF_RHO, PROF_TEMP
 
-G = 9.81  # m/s^2, as glider_sim.environment
+G = 9.81  # m/s^2, as glider_sim.engine.environment
 DEFAULT_REFRESH_S = 300.0
 DEFAULT_EXTENT_KM = 60.0
 MAX_RANGE_M = 2.0e7  # farther than half the Earth's circumference from the origin: diverged

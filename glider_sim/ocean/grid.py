@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from .netcdf import OceanFieldError, wrap_lon
+from glider_sim.ocean.netcdf import OceanFieldError, wrap_lon
 
 
 class ProfileGrid:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError
+from glider_sim.config import ConfigError
 
 COORD_NAMES = {
     "time": ("time", "ocean_time", "time_counter", "t"),

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from glider_sim.engine.priors import override_sd
+from glider_sim.engine.vehicle import load_vehicle
 from glider_sim.gap.data import load_measured
 from glider_sim.gap.report import summary
 from glider_sim.gap.workflow import run_gap
-from glider_sim.priors import override_sd
-from glider_sim.vehicle import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[3]
 SLOCUM = Path(os.environ.get("SLOCUM_DATA", "/work/shared/data/slocum"))

@@ -2,12 +2,12 @@
 
 1. Hydrodynamic K-coefficients from gliderflight's parameterisation and the peer's Cd0.
 2. Trim masses from the peer's pitch relation: BG from T2, the CG offset from T3, and the pitch
-   moment K_M that reproduces T1 in the 6-DOF steady glide (root finding on glider_sim.steady).
+   moment K_M that reproduces T1 in the 6-DOF steady glide (root finding on glider_sim.engine.steady).
 3. Steady glides of the file against the peer's relation, the steady model and the comet data.
 4. The lateral CG offset behind comet's −10° roll, and the turn it causes without the rudder.
 5. The proposed rudder (derivation.md §5) prototyped on the engine as a library: the kernel's own
    right-hand side plus the rudder's generalised force, I⁻¹[ΔF; ΔT]; steady spirals solved for
-   (u, v, w, φ, θ, ψ̇) as glider_sim.steady does. K_q3 is fitted so that the rudder-held spiral of
+   (u, v, w, φ, θ, ψ̇) as glider_sim.engine.steady does. K_q3 is fitted so that the rudder-held spiral of
    comet-2019-218-00-034 (δ = 0.202 rad) turns as measured; the heading-hold fin of 154/156 is
    then a prediction.
 
@@ -25,9 +25,9 @@ import comet
 import numpy as np
 from scipy.optimize import brentq, least_squares, root
 
-from glider_sim import dynamics as dyn
-from glider_sim.steady import _state, solve_steady, uniform_profile
-from glider_sim.vehicle import load_vehicle, parse_vehicle
+from glider_sim.engine import dynamics as dyn
+from glider_sim.engine.steady import _state, solve_steady, uniform_profile
+from glider_sim.engine.vehicle import load_vehicle, parse_vehicle
 
 ROOT = Path(__file__).resolve().parents[3]
 VEHICLE = ROOT / "config" / "vehicles" / "slocum_g2_shallow.yaml"
@@ -88,7 +88,7 @@ def rudder_loads(x, delta, P, rho, rud=RUDDER):
 
 def steady_turn(v, pump_cc, battery_mm, delta, y_cg_mm, K_q3=None, rud=RUDDER):
     """Steady spiral with the rudder: zero body accelerations of kernel + rudder. Continuation from
-    the symmetric glide (glider_sim.steady) along (y_G, δ) → (frac·y_G, frac·δ)."""
+    the symmetric glide (glider_sim.engine.steady) along (y_G, δ) → (frac·y_G, frac·δ)."""
     P0 = v.param_vector()
     if K_q3 is not None:
         P0[dyn.KQ3] = K_q3

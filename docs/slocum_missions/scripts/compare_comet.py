@@ -25,12 +25,12 @@ def main() -> int:
     args = p.parse_args()
     data = Path(args.data)
     sys.path.insert(0, str(ROOT))
-    from glider_control.slocum.cli import table_md
+    from glider_sim.cli.slocum import table_md
     results = {}
 
     def fly(seg, case, out, trim_from=None):
         mission = MISSION[seg]
-        cmd = [sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+        cmd = [sys.executable, "-m", "glider_sim.cli.main", "mission", "--slocum",
                str(data / mission / "missions" / f"{mission}.mi"), "--replay",
                str(data / "dbd" / f"comet-2019-{seg}.[de]bd"), "--case", case, "--out", str(out)]
         if trim_from:
