@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from glider_sim.config import Section, load_yaml  # noqa: E402
 from glider_sim.forecast.member import ForecastSetup, load_base, run_member, setup_paths  # noqa: E402
-from glider_sim.ocean.field import attach_ocean  # noqa: E402
+from glider_sim.ocean.parse import attach_ocean  # noqa: E402
 
 OCEAN = ROOT / "config/ocean/izu_sample.yaml"
 MISSION = ROOT / "config/missions/virtual_mooring.yaml"

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
 from glider_sim.engine.frames import wrap_2pi
 
@@ -23,7 +24,6 @@ class FlightModel:
     The relation is tabulated once over |θ| in [2°, 85°]."""
 
     def __init__(self, k_d0: float, k_d: float, k_l: float):
-        from scipy.optimize import brentq
         self.pitch = np.radians(np.linspace(2.0, 85.0, 167))
 
         def residual(a, th):

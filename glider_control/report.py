@@ -11,6 +11,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
 from glider_control.config import MissionConfig
 from glider_sim.engine.frames import local_from_latlon
 
@@ -61,8 +64,6 @@ def _centre(env, cfg: MissionConfig) -> tuple[float, float]:
 def from_bag(bag: str | Path, cfg: MissionConfig, env) -> MissionTrack:
     """The track recorded in a mission bag: /glider/mission/state, /glider/mission/diagnostics,
     /glider/odom (map ENU) and /glider/gps/fix."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
     path = Path(bag)
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     cn, ce = _centre(env, cfg)

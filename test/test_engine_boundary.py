@@ -19,13 +19,16 @@ def imported_modules(path: Path) -> set[str]:
             if node.module == "glider_msgs_py":
                 names.update(f"glider_msgs_py.{alias.name}" for alias in node.names)
             else:
-                names.add(node.module if node.module in PURE else node.module.split(".")[0])
+                pure = [m for m in PURE if node.module == m or node.module.startswith(m + ".")]
+                names.add(pure[0] if pure else node.module.split(".")[0])
     return names
 
 
 def test_bag_io_and_names_import_no_ros_at_module_level():
-    for module in PURE:
-        tree = ast.parse((ROOT / (module.replace(".", "/") + ".py")).read_text())
+    paths = sorted((ROOT / "glider_msgs_py" / "bag").glob("*.py")) + [ROOT / "glider_msgs_py" / "names.py"]
+    assert len(paths) >= 8
+    for module in paths:
+        tree = ast.parse(module.read_text())
         top = {n.module.split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
         top |= {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names}
         assert not top & set(ROS_MODULES), module

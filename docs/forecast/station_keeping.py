@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from glider_control.config import load_mission  # noqa: E402
 from glider_control.runner import MissionRunner  # noqa: E402
 from glider_sim.config import Section, load_yaml  # noqa: E402
-from glider_sim.ocean.field import attach_ocean  # noqa: E402
+from glider_sim.ocean.parse import attach_ocean  # noqa: E402
 
 OCEAN = ROOT / "config/ocean/izu_sample.yaml"
 

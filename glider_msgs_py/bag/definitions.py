@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import json
 import os
 import re
 import sys
@@ -136,7 +137,6 @@ def type_description_hash(type_name: str) -> str:
     """The RIHS01 type hash that rosidl generated next to the .msg (`<Type>.json`), or ''."""
     pkg, name = split_type(type_name)
     try:
-        import json
         data = json.loads(interface_file(pkg, name, "json").read_text(encoding="utf-8"))
         wanted = full_type(type_name)
         for entry in data.get("type_hashes", []):

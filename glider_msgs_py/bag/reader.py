@@ -5,6 +5,9 @@ from pathlib import Path
 from typing import Dict, Iterator, List, Tuple
 
 import yaml
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Footer, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from glider_msgs_py.bag.layout import METADATA_FILE, PathLike
 
@@ -43,8 +46,6 @@ def iter_records(path: Path, strict: bool) -> Iterator[object]:
     """The mcap records of one file in file order, chunks broken up into their records, read
     sequentially (a footer is not needed). At the first incomplete or damaged record: stop (or
     raise BagDamaged when strict). A chunk cut short by a kill is rejected whole (CRC)."""
-    from mcap.records import Chunk, Footer
-    from mcap.stream_reader import StreamReader, breakup_chunk
 
     with open(path, "rb") as f:
         records = StreamReader(f, emit_chunks=True, record_size_limit=1 << 32).records
@@ -65,7 +66,6 @@ def iter_records(path: Path, strict: bool) -> Iterator[object]:
 
 def _scan_file(path: Path, strict: bool, channels_out: Dict[str, str]) -> Iterator[BagMessage]:
     """Messages of one MCAP file in file order (see _records)."""
-    from mcap.records import Channel, Message, Schema
 
     schemas: Dict[int, str] = {}
     channels: Dict[int, Tuple[str, str]] = {}
@@ -88,7 +88,6 @@ def _scan_file(path: Path, strict: bool, channels_out: Dict[str, str]) -> Iterat
 def mcap_readable(path: PathLike) -> bool:
     """True when the file has its summary, footer and end magic: what readers that seek (the
     `mcap` package's make_reader, rosbags, rosbag2) need to open it."""
-    from mcap.reader import SeekingReader
     try:
         with open(path, "rb") as f:
             return SeekingReader(f).get_summary() is not None

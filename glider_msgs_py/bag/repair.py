@@ -6,6 +6,8 @@ import shutil
 from pathlib import Path
 from typing import Dict
 
+from mcap.records import Channel, Message, Schema
+
 from glider_msgs_py.bag.layout import METADATA_FILE, PathLike
 from glider_msgs_py.bag.reader import bag_files, iter_records, mcap_readable
 from glider_msgs_py.bag.writer import BagWriter
@@ -16,7 +18,6 @@ def repair_bag(path: PathLike) -> Dict[str, object]:
     chunk) readable by every MCAP reader: its schemas, channels and every message of its complete
     chunks are rewritten with a summary and the end magic, and metadata.yaml gets the true counts.
     A complete bag is left as it is. Returns what was done."""
-    from mcap.records import Channel, Message, Schema
 
     bag_dir = Path(path)
     files = bag_files(bag_dir)

@@ -4,10 +4,14 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections import defaultdict
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 import yaml
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import Channel, ChunkIndex, DataEnd, Footer, Header, Schema, Statistics, SummaryOffset
 
 from glider_msgs_py.bag.definitions import full_type, message_definition, type_description_hash
 from glider_msgs_py.bag.layout import (
@@ -55,8 +59,6 @@ class BagWriter:
     def __init__(self, bag_dir: PathLike, chunk_period_s: float = 1.0,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = "zstd", fsync: bool = False,
                  file_name: Optional[str] = None):
-        from mcap.data_stream import RecordBuilder
-        from mcap.records import Header
 
         if chunk_period_s <= 0:
             raise ValueError("chunk_period_s must be > 0")
@@ -111,7 +113,6 @@ class BagWriter:
         """Register `topic` with its type ('pkg/msg/Type'); again with the same type is a no-op.
         `offered_qos_profiles`: rclpy QoSProfiles, rosbag2-style dicts or a YAML string (or None).
         `definition`: the schema's (encoding, data) to store instead of the installed .msg text."""
-        from mcap.records import Channel, Schema
         self._check_open()
         type_name = full_type(type_name)
         known = self._topics.get(topic)
@@ -271,10 +272,7 @@ class BagWriter:
 
     def _write_summary(self) -> None:
         """DataEnd, then the summary section as mcap's own Writer lays it out, footer, magic."""
-        from collections import defaultdict
 
-        from mcap.opcode import Opcode
-        from mcap.records import ChunkIndex, DataEnd, Footer, Statistics, SummaryOffset
 
         self._out(DataEnd(data_section_crc=0))
         summary_start = self._pos

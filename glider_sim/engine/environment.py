@@ -160,7 +160,7 @@ class Environment:
         rho = _gsw_density(temp, sal, lat, lon0) if kind == "gsw" else rho[0]
         env = cls(kind, rho, temp, sal, cn, ce, _seabed(section), lat, lat0, lon0)
         if section.has("ocean"):            # NetCDF currents, T/S and bathymetry (glider_sim.ocean)
-            from glider_sim.ocean.field import attach_ocean
+            from glider_sim.ocean.parse import attach_ocean  # lazy: the NetCDF readers load only when used
             attach_ocean(env, section.section("ocean"))
         return env
 

@@ -9,7 +9,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import root
+from scipy.differentiate import jacobian
+from scipy.optimize import least_squares, root
 
 from glider_sim.engine import dynamics as dyn
 from glider_sim.engine.effects import resolve_effects
@@ -144,7 +145,6 @@ def least_damped_oscillation(vehicle: Vehicle, pump_cc: float, battery_mm: float
     """The oscillatory mode with the smallest damping ratio of the steady glide at these settings (eigenvalues
     of the 6-DOF equations linearised in φ, θ, u, v, w, p, q, r by central differences, scipy.differentiate;
     position and heading are neutral), or None when every mode is real. RuntimeError as solve_steady."""
-    from scipy.differentiate import jacobian
     rho = vehicle.reference_density if density is None else density
     P = resolve_effects(vehicle).params if params is None else params
     prof, dz = uniform_profile(rho, max_depth_m=depth_m + 20.0, g=P[dyn.Param.G])
@@ -179,7 +179,6 @@ def flown_settings(vehicle: Vehicle, pitch_deg: float, depth_rate_mps: float, de
     `depth_rate_mps` (+ down): the measured flight in this vehicle's terms, whatever its trim and ballast
     (scipy.optimize.least_squares within the actuators' travel widened by half of it either way); None if
     that travel does not reach it within 0.1 deg and 1 % of the depth rate."""
-    from scipy.optimize import least_squares
     if not (math.isfinite(pitch_deg) and math.isfinite(depth_rate_mps)):
         return None
     bounds = []

@@ -19,13 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
+from glider_control.config import Mission, load_mission
+from glider_control.runner import MissionRunner
 from glider_sim.config import ConfigError, Section, load_yaml
 from glider_sim.engine.environment import Environment
 from glider_sim.engine.vehicle import parse_vehicle
 from glider_sim.forecast.posterior import draw_vehicle_raw, read_posterior
 from glider_sim.ocean.error import CurrentErrorModel, std_from_dives
-from glider_sim.ocean.field import OceanField, attach_ocean
+from glider_sim.ocean.field import OceanField, OceanSpec
 from glider_sim.ocean.netcdf import OceanFieldError, parse_time
+from glider_sim.ocean.parse import attach_ocean
+from glider_sim.ocean.readers import Region
 
 FORECAST_STREAM, TRUTH_STREAM = 0, 1
 
@@ -81,7 +85,6 @@ def setup_paths(setup: ForecastSetup) -> ForecastSetup:
 @functools.lru_cache(maxsize=4)
 def load_base(setup: ForecastSetup) -> Base:
     """Mission, environment with its ocean fields, error model and posterior; ConfigError on bad input."""
-    from glider_control.config import load_mission
 
     mission = load_mission(setup.mission_path)
     if setup.cycles is not None:
@@ -132,7 +135,6 @@ def load_base(setup: ForecastSetup) -> Base:
 
 
 def _bare_spec(source: str, env: Environment):
-    from glider_sim.ocean.field import OceanSpec, Region
 
     return OceanSpec(
         None, None, None, Region(env.origin_lat_deg, env.origin_lon_deg, 1.0), None, 300.0, None, source
@@ -145,7 +147,6 @@ def member_seed(setup: ForecastSetup, member: int, truth: bool) -> np.random.Gen
 
 def build_member(setup: ForecastSetup, member: int, truth: bool = False):
     """(mission for this member, the simulated vehicle, drawn parameters)."""
-    from glider_control.config import Mission
 
     base = load_base(setup)
     rng = member_seed(setup, member, truth)
@@ -182,7 +183,6 @@ def member_result(member: int, truth: bool = False, **fields) -> dict:
 
 def run_member(setup: ForecastSetup, member: int, truth: bool = False) -> dict:
     """Fly one member; never raises for a failure of the run itself (it is reported in the result)."""
-    from glider_control.runner import MissionRunner
 
     start = time.perf_counter()
     out = member_result(member, truth)

@@ -22,6 +22,10 @@ import numpy as np
 from glider_control.slocum.reader import ddmm_to_deg, read_mission
 from glider_control.slocum.run import SlocumRun, Start, epoch_seconds
 from glider_sim.engine.frames import latlon_from_local, local_from_latlon
+from glider_sim.engine.vehicle import config_path, load_vehicle, parse_vehicle
+from glider_sim.forecast.ensemble import dask_client
+from glider_sim.forecast.posterior import draw_vehicle_raw, read_posterior
+from glider_sim.forecast.stats import ellipse, outline
 from glider_sim.gap.slocum_replay import UNDERWATER_M, density_table, last_trigger, real_table
 
 TRACK_EVERY_S = 60.0           # track points kept per member
@@ -76,8 +80,6 @@ def start_from_dbd(mission_path: str, pattern: str) -> Start:
 def run_member(spec: Spec, member: int) -> dict:
     """One member: the mission flown for spec.hours; its track every TRACK_EVERY_S and its surfacings
     (the first fix after each time it came up from more than UNDERWATER_M)."""
-    from glider_sim.engine.vehicle import load_vehicle, parse_vehicle
-    from glider_sim.forecast.posterior import draw_vehicle_raw, read_posterior
     rng = np.random.default_rng([spec.seed, member])
     vehicle = load_vehicle(spec.vehicle)
     posterior = read_posterior(spec.vehicle)
@@ -103,7 +105,6 @@ def run_member(spec: Spec, member: int) -> dict:
 
 
 def run_ensemble(spec: Spec, members: int, scheduler: str | None = None, workers: int | None = None):
-    from glider_sim.forecast.ensemble import dask_client
     with dask_client(scheduler, workers) as client:
         futures = client.map(run_member, [spec] * members, range(members), pure=False)
         return client.gather(futures)
@@ -112,7 +113,6 @@ def run_ensemble(spec: Spec, members: int, scheduler: str | None = None, workers
 def summarise(spec: Spec, results: list[dict]) -> dict:
     """The bounding box of every track point and, per surfacing number, the members' fixes and their 95 %
     ellipse (glider_sim.forecast.stats) as a polygon."""
-    from glider_sim.forecast.stats import ellipse, outline
     s = spec.start
     pts = np.array([(la, lo) for r in results for _, la, lo in r["track"]])
     box = [float(pts[:, 1].min()), float(pts[:, 0].min()), float(pts[:, 1].max()), float(pts[:, 0].max())]
@@ -153,7 +153,6 @@ def geojson(spec: Spec, summary: dict) -> dict:
 
 def run(args) -> int:
     """The CLI: start, ensemble, GeoJSON and summary in --out."""
-    from glider_sim.engine.vehicle import config_path
     vehicle = args.vehicle or str(config_path("vehicles/slocum_g2_shallow.yaml"))
     if args.from_dbd:
         start = start_from_dbd(args.slocum, args.from_dbd)

@@ -13,7 +13,9 @@ import math
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from glider_sim.engine.vehicle import config_path
 from glider_sim.forecast.ensemble import collect, submit
 from glider_sim.forecast.member import ForecastSetup, load_base, setup_paths
 from glider_sim.forecast.stats import METHODS, ellipse, mahalanobis2, surfacing_table
@@ -107,9 +109,7 @@ def shallow_variant(
 ) -> Path:
     """The mission moved onto a flat seabed of `seabed_m` with a 10 min sleep and a brake that stays
     heavy (-400 cc), so one cycle takes ~2.7 h instead of ~9.3 h: for quick truth checks and tests."""
-    import yaml
 
-    from glider_sim.engine.vehicle import config_path
 
     mission_path = Path(mission_path)
     d = yaml.safe_load(mission_path.read_text())

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gsw
 import numpy as np
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -227,7 +228,6 @@ def load_slocum(pattern: str, cache_dir: str | Path | None = None, logging: dict
     m_fin rad -> rudder_deg), buoyancy from m_de_oil_vol or m_ballast_pumped (cc), in-situ density from the
     CTD with TEOS-10 (gsw: SA_from_SP, CT_from_t, rho), and the glider's own current estimates."""
     import dbdreader
-    import gsw
     files = sorted(glob.glob(pattern))
     if not files:
         raise ConfigError(pattern, "<file>", "no Slocum .dbd/.ebd files match")

@@ -49,9 +49,10 @@ from scipy.optimize import least_squares
 from scipy.optimize.elementwise import find_root
 
 from glider_sim.config import ConfigError
+from glider_sim.engine.priors import write_calibration
 from glider_sim.engine.vehicle import Vehicle, parse_vehicle
 from glider_sim.gap.data import Measured
-from glider_sim.gap.hindcast import _filled, settled_rows
+from glider_sim.gap.hindcast import FLIGHT_PRODUCTS, _filled, settled_rows
 from glider_sim.gap.segment import segment
 
 G = 9.81
@@ -353,7 +354,6 @@ class Trim:
 
     def apply(self, vehicle: Vehicle) -> Vehicle:
         """A copy of `vehicle` with this trim written where the vehicle file keeps each value."""
-        from glider_sim.engine.priors import write_calibration
         raw = copy.deepcopy(vehicle.raw)
         write_calibration(raw, vehicle, self.values)
         return parse_vehicle(raw, vehicle.source)
@@ -479,7 +479,6 @@ def hindcast_products(m: Measured, vehicle: Vehicle, model: str = "dynamic") -> 
     """What `glider-sim hindcast` writes as its flight columns: the calibrated pitch-driven `model` where the
     data allow it, else the 6-DOF run's; returns (products or None, {"columns": column -> source,
     "flight_model": Products.summary() or {"not_used": why}})."""
-    from glider_sim.gap.hindcast import FLIGHT_PRODUCTS
     try:
         products = flight_products(m, vehicle, model)
     except (ConfigError, ValueError, ArithmeticError) as exc:

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 from scipy.integrate import cumulative_trapezoid
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from scipy.optimize.elementwise import find_root
 from scipy.stats import median_abs_deviation
 
@@ -40,6 +41,7 @@ from glider_sim.engine import dynamics as dyn
 from glider_sim.engine.effects import resolve_effects
 from glider_sim.engine.frames import rotation, wrap_180, wrap_360
 from glider_sim.engine.simulator import PROFILE_DZ_M
+from glider_sim.engine.steady import flown_settings, least_damped_oscillation
 from glider_sim.engine.vehicle import Vehicle
 from glider_sim.gap.cost import STEP_BUDGET_PER_S, RunCost
 from glider_sim.gap.data import Measured
@@ -460,7 +462,6 @@ def observed_phases(m: Measured, vehicle: Vehicle, seg: Segments) -> set:
     its trim and ballast), has a lightly damped oscillation (least_damped_oscillation, ζ < LIGHT_DAMPING).
     An open-loop replay of inputs logged every few seconds cannot phase such a mode, which the onboard
     controller damped; a well-damped flight needs no observer."""
-    from glider_sim.engine.steady import flown_settings, least_damped_oscillation
     out = set()
     density = m.col("density_kgm3")
     rate = np.gradient(_filled(m.col("depth_m")), m.t) if len(m.t) > 1 else np.zeros(len(m.t))
@@ -503,7 +504,6 @@ def settled_rows(m: Measured, settle_s: float = SETTLE_S) -> np.ndarray:
     """True where no actuator has moved by more than STILL over the last settle_s and the attitude is
     not oscillating: the dynamic channels compare (nearly) steady flight, since the transient after a
     large move depends on actuator timing finer than the data's sample interval."""
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
     k = max(1, int(round(settle_s / m.dt)))
     out = np.ones(len(m.t), bool)
     for c, tol in STILL.items():

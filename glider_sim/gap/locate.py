@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.signal import lombscargle
 
 from glider_sim.gap import hindcast as hc
 
@@ -118,7 +119,6 @@ def residual_shape(ctx: hc.Context, res: hc.Residuals, channel: str, run: hc.Run
 def dominant_period(t: np.ndarray, v: np.ndarray) -> float | None:
     """Period of the strongest line of the Lomb-Scargle periodogram (scipy.signal.lombscargle),
     searched between 4 sample intervals and half the record."""
-    from scipy.signal import lombscargle
     span = float(t[-1] - t[0])
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     if span < 20 * dt:

@@ -5,6 +5,8 @@ import csv
 import math
 from pathlib import Path
 
+from glider_sim.config import ConfigError
+
 COLUMNS = ("time_s", "depth_m", "pressure_dbar", "pitch_deg", "roll_deg", "heading_deg", "pump_cc",
            "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "lat_deg", "lon_deg", "east_m",
            "north_m", "density_kgm3", "temperature_c", "salinity_psu", "speed_mps", "altitude_m")
@@ -34,7 +36,6 @@ def write_table(path: str | Path, rows: list[dict], metadata: dict | None = None
 
 def read_table(path: str | Path) -> tuple[dict[str, list[float]], dict[str, str]]:
     """Read a measured-data CSV: returns (columns -> values, metadata). Errors name the file and field."""
-    from glider_sim.config import ConfigError
     metadata: dict[str, str] = {}
     lines = []
     with open(path, newline="") as fh:

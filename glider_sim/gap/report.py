@@ -10,6 +10,7 @@ import yaml
 
 from glider_sim.gap import hindcast as hc
 from glider_sim.gap.cost import too_stiff
+from glider_sim.gap.flight_model import hindcast_products
 
 PUBLIC_KEYS = ("named_effects", "rmse_before", "rmse_after", "rmse_after_calibration", "gap_before",
                "gap_after", "gap_shrink", "gap_shrink_per_channel", "diverged_fraction_before",
@@ -44,7 +45,6 @@ def summary(result: dict, out_dir: str | Path | None = None) -> dict:
 def flight_model_summary(result: dict) -> dict:
     """The flight products' model (the pitch-driven steady glide: fast, and independent of the 6-DOF)
     with its vertical water velocity RMS and means, or why it could not be run."""
-    from glider_sim.gap.flight_model import hindcast_products
     ctx: hc.Context = result["_ctx"]
     products, sources = hindcast_products(ctx.m, ctx.vehicle, "steady")
     if products is None:

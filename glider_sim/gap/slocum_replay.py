@@ -15,9 +15,10 @@ import math
 import re
 from pathlib import Path
 
+import gsw
 import numpy as np
 
-from glider_control.slocum.reader import Mission
+from glider_control.slocum.reader import Mission, ddmm_to_deg
 from glider_control.slocum.run import Start
 from glider_sim.engine.frames import local_from_latlon, wrap_pi
 from glider_sim.gap.data import find_cache_dir
@@ -85,7 +86,6 @@ def density_table(ctd, lat: float, lon: float) -> tuple[list, list] | None:
     """In-situ density (TEOS-10, gsw) of the segment's CTD casts, averaged in 1 m depth bins."""
     if ctd is None:
         return None
-    import gsw
     temp, cond, pres = ctd
     ok = (cond > 0.1) & (pres > 0.05)
     p = pres[ok] * 10.0                                               # bar -> dbar
@@ -264,7 +264,6 @@ def compare(real: dict, sim_rows: list[dict], start: Start) -> dict:
     distance made good between the real start fix and the real surfacing fix."""
     sim = {k: np.array([r[k] for r in sim_rows], float) for k in ("m_present_time", "m_depth", "m_heading")}
     sim["c_heading"] = np.array([np.nan if r["c_heading"] is None else r["c_heading"] for r in sim_rows])
-    from glider_control.slocum.reader import ddmm_to_deg
     fix = [(r["m_present_time"], ddmm_to_deg(r["m_gps_lat"]), ddmm_to_deg(r["m_gps_lon"])) for r in sim_rows
            if math.isfinite(r["m_gps_lat"])]
     sim_fixes = tuple(np.array(c, float) for c in zip(*fix)) if fix else (np.zeros(0),) * 3

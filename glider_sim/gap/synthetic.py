@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from glider_control.config import load_mission
+from glider_control.runner import MissionRunner
 from glider_sim.config import Section, load_yaml
 from glider_sim.engine.effects import REGISTRY
 from glider_sim.engine.environment import Environment
@@ -70,8 +72,6 @@ def generate_mission(mission_path: str | Path, effects: dict, seed: int = 0, cyc
     hidden `effects` on its vehicle and SENSOR_NOISE: the readings the controller received every period_s
     and at every GPS fix. The controller knows the mission's own vehicle, not the effects. `cycles`
     overrides the mission's; `current=False` removes the environment's current (a clean water column)."""
-    from glider_control.config import load_mission
-    from glider_control.runner import MissionRunner
     mission = load_mission(mission_path)
     sc = mission.scenario
     truth = noisy_vehicle(sc.vehicle, effects, noise)

@@ -5,7 +5,8 @@ glider_sim.engine.environment.Environment reads it through `attach_ocean`, and t
 the fields at the vehicle's position and time.
 """
 
-from glider_sim.ocean.field import OceanField, OceanSpec, attach_ocean, parse_ocean
+from glider_sim.ocean.field import OceanField, OceanSpec
 from glider_sim.ocean.netcdf import OceanFieldError
+from glider_sim.ocean.parse import attach_ocean, parse_ocean
 
 __all__ = ["OceanField", "OceanSpec", "OceanFieldError", "attach_ocean", "parse_ocean"]

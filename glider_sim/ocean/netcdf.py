@@ -9,6 +9,7 @@ variable (OceanFieldError).
 
 from __future__ import annotations
 
+import datetime as dt
 from pathlib import Path
 
 import numpy as np
@@ -262,7 +263,6 @@ def time_axis(ds, path, name: str) -> np.ndarray:
 
 def parse_time(value, source: str, field: str) -> np.datetime64:
     """A UTC time from YAML or the command line (ISO 8601 string or a YAML timestamp)."""
-    import datetime as dt
 
     if isinstance(value, dt.datetime):
         if value.tzinfo is not None:

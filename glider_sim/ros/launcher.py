@@ -17,10 +17,13 @@ from pathlib import Path
 
 import yaml
 
+from glider_msgs_py.bag import repair_bag
 from glider_msgs_py.names import NAMESPACE
 from glider_sim.config import ConfigError, load_yaml
 from glider_sim.engine.actuators import ACTUATOR_TYPES
+from glider_sim.engine.scenario import load_scenario
 from glider_sim.ros.lockstep import ACK_TIMEOUT_S
+from glider_sim.ros.resources import find_scenario
 
 STOP_TIMEOUT_S = ACK_TIMEOUT_S + 15.0      # a node waits up to ACK_TIMEOUT_S for its readers at exit
 RECORDER_STALL_S = 30.0                    # no CPU time used and no byte written for this long
@@ -45,7 +48,6 @@ def scenario_from_params(params_file: str | Path) -> Path:
         raise ConfigError(params_file, "/**.ros__parameters.scenario", "is missing") from None
     if not isinstance(value, str):
         raise ConfigError(params_file, "/**.ros__parameters.scenario", f"must be a path, got {value!r}")
-    from glider_sim.ros.resources import find_scenario
     return find_scenario(value, [params_file], field="/**.ros__parameters.scenario")
 
 
@@ -114,7 +116,6 @@ def stop_recorder(proc: subprocess.Popen, bag_dir: Path, stall_s: float = RECORD
         elif time.monotonic() - since > stall_s:
             proc.kill()
             proc.wait()
-            from glider_msgs_py.bag import repair_bag
             report = repair_bag(bag_dir)
             print(f"recorder_node stalled for {stall_s:.0f} s and was killed; bag repaired: "
                   f"{report}", file=sys.stderr)
@@ -128,7 +129,6 @@ ACTUATOR_ORDER = tuple(ACTUATOR_TYPES)       # pump, battery, wingtip, roll_mass
 
 def vehicle_plan(scenario_path: Path, namespace: str = "", parameters: dict | None = None) -> dict:
     """What the graph runs for one vehicle: its controller, its actuator nodes, its namespace."""
-    from glider_sim.engine.scenario import load_scenario
     scenario = load_scenario(scenario_path)
     return {"namespace": namespace, "scenario": scenario_path, "parameters": dict(parameters or {}),
             "controller": "mission_node" if {"mission", "mission_file"} & set(load_yaml(scenario_path))
@@ -139,7 +139,6 @@ def vehicle_plan(scenario_path: Path, namespace: str = "", parameters: dict | No
 def load_fleet(fleet_file: str | Path) -> tuple[Path, list[dict]]:
     """A fleet file: `params` (the graph's params file) and `gliders: {name: {scenario, parameters}}`,
     one namespace (/name) per glider. Paths are found from the fleet file's folder first."""
-    from glider_sim.ros.resources import find_scenario
     fleet_file = Path(fleet_file).resolve()
     data = load_yaml(fleet_file)
     gliders = data.get("gliders")

@@ -17,7 +17,7 @@ def share_dir() -> Path | None:
     """share/glider_sim of the installed package: through the ament index (AMENT_PREFIX_PATH, as
     `ros2 run` resolves it), else under the running interpreter's prefix."""
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_path
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_path  # lazy: optional
         try:
             return get_package_share_path(PACKAGE)
         except (PackageNotFoundError, ValueError, OSError):    # OSError: AMENT_PREFIX_PATH unset

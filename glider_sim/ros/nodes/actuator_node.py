@@ -21,6 +21,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 
 from glider_msgs_py import names
+from glider_sim.engine.actuators import build_actuators
 from glider_sim.ros import convert
 from glider_sim.ros.nodes.common import (
     RECORD_DEPTH,
@@ -37,7 +38,6 @@ class ActuatorNode(Node):
     def __init__(self, actuator: str, namespace: str = names.NAMESPACE):
         super().__init__(f"{actuator}_node", namespace=namespace, parameter_overrides=SIM_TIME)
         describe_sim_time(self)
-        from glider_sim.engine.actuators import build_actuators
         scenario = scenario_parameter(self)
         vehicle = scenario.vehicle
         acts = build_actuators(vehicle)

@@ -12,12 +12,19 @@ from typing import Callable, Iterable
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from glider_msgs_py import names
+from glider_sim.config import ConfigError
+from glider_sim.engine.scenario import load_scenario
+from glider_sim.ros import convert
 from glider_sim.ros.lockstep import ACK_TIMEOUT_S, RECORD_DEPTH, RECORDER_WINDOW_TICKS  # noqa: F401
+from glider_sim.ros.resources import find_scenario
 
 SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
 PARAMETER_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
@@ -69,7 +76,6 @@ def descriptor(description: str, default, low=None, high=None,
 def declare(node, name: str, default, description: str, low=None, high=None):
     """Declare a parameter with its descriptor (`descriptor`); a value of the wrong type or out of
     range in the params file becomes a clear error that names the parameter."""
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     try:
         return node.declare_parameter(name, default, descriptor(description, default, low, high)).value
     except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
@@ -88,7 +94,6 @@ def scenario_path_parameter(node, default: str) -> str:
     """The file named by the node's 'scenario' parameter (`default` when unset), found as
     glider_sim.ros.resources.find_scenario does: relative to the --params-file's folder, the current
     folder, or the package's config, or by name."""
-    from glider_sim.ros.resources import find_scenario
     value = declare(node, "scenario", "", "scenario (or mission) YAML: a path, found from the "
                     "--params-file's folder, the current folder or the package's config, or a name; "
                     f"empty: {default}") or default
@@ -97,7 +102,6 @@ def scenario_path_parameter(node, default: str) -> str:
 
 def scenario_parameter(node):
     """Load the scenario named by the 'scenario' parameter (vehicle, environment, initial state)."""
-    from glider_sim.engine.scenario import load_scenario
     return load_scenario(scenario_path_parameter(node, "scenarios/virtual_mooring_24h.yaml"))
 
 
@@ -109,7 +113,6 @@ def publish_state(pub, msg) -> None:
     current state), once every reader has the previous message: a reliable keep-last writer drops
     its oldest message when a new one comes, even for a reader that has not acknowledged it yet (the
     recorder, which may lag behind). Waits at most STATE_ACK_TIMEOUT_S (a reader that is gone)."""
-    from rclpy.duration import Duration
     if not pub.wait_for_all_acked(Duration(nanoseconds=int(STATE_ACK_TIMEOUT_S * 1e9))):
         print(f"{pub.topic_name}: not every reader has the previous state after "
               f"{STATE_ACK_TIMEOUT_S:.0f} s", file=sys.stderr)
@@ -122,7 +125,6 @@ SHUTDOWN_REPORT_S = 5.0       # after the readers' wait: a shutdown still runnin
 def _wait_for_acks(node, deadline: float) -> None:
     """Before a node goes, let every reliable reader (the recorder, which may lag behind) take
     what the node published: its history goes with it. Bounded by `deadline` (monotonic)."""
-    from rclpy.duration import Duration
     for pub in list(node.publishers):
         left = deadline - time.monotonic()
         try:
@@ -158,7 +160,6 @@ def run_nodes(factories: Iterable[Callable[[], object]], argv=None) -> int:
         try:
             nodes = [factory() for factory in factories]
         except Exception as exc:                     # bad parameters or config: say which, exit 2
-            from glider_sim.config import ConfigError
             if not isinstance(exc, (NodeConfigError, ConfigError, ValueError)):
                 raise
             print(f"error ({params_files(argv if argv is not None else sys.argv)}): {exc}", file=sys.stderr)
@@ -214,7 +215,6 @@ class ActuatorReporter:
     for the actuators it runs itself."""
 
     def __init__(self, name: str, actuator, joint_pub, power_pub):
-        from glider_msgs_py import names
         self.name, self.act = name, actuator
         self.joint = names.ACTUATOR_TOPICS[name][1]
         self.joint_pub, self.power_pub = joint_pub, power_pub
@@ -223,7 +223,6 @@ class ActuatorReporter:
         self.next_power_t = 0.0
 
     def publish(self, t: float, pressure_pa: float) -> None:
-        from glider_sim.ros import convert
         act = self.act
         joints, positions, velocities = [self.joint], [act.position], [act.velocity]
         efforts = [pressure_pa * self.piston_area]               # hydraulic load [N] (pump only)

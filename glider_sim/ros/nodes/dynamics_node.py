@@ -28,11 +28,13 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix, Range
 from std_msgs.msg import Float64, Header
 
 from glider_msgs_py import names
-from glider_sim.engine.scenario import antenna_out
+from glider_sim.engine.scenario import antenna_out, load_scenario
+from glider_sim.engine.simulator import Simulator
 from glider_sim.ros import convert, lockstep
 from glider_sim.ros.nodes.common import (
     RECORD_DEPTH,
     RECORDER_WINDOW_TICKS,
+    ROS_ARGV,
     SIM_TIME,
     ActuatorReporter,
     declare,
@@ -41,6 +43,7 @@ from glider_sim.ros.nodes.common import (
     run_nodes,
     scenario_parameter,
 )
+from glider_sim.ros.resources import find_scenario
 
 SENSOR_TOPICS = ((names.ODOM, Odometry), (names.PRESSURE, FluidPressure), (names.DEPTH, Float64),
                  (names.IMU, Imu), (names.ALTIMETER, Range), (names.GPS_FIX, NavSatFix),
@@ -55,7 +58,6 @@ class SimulatedVehicle:
     """One vehicle of the graph: its engine, the topics of its namespace, its actuators' positions."""
 
     def __init__(self, node: Node, vehicle: str, scenario):
-        from glider_sim.engine.simulator import Simulator
         self.node, self.vehicle = node, vehicle
         self.ns = names.full_name(vehicle, node.get_namespace()) if vehicle else node.get_namespace()
         self.prefix = self.ns.strip("/") + "/" if self.ns != "/" else ""
@@ -283,8 +285,6 @@ class DynamicsNode(Node):
         """(vehicle, scenario) per vehicle: the `scenario` parameter's one vehicle in the node's
         namespace (vehicle ''), or the `fleet` (namespaces relative to the node's) with its
         `fleet_scenarios`."""
-        from glider_sim.engine.scenario import load_scenario
-        from glider_sim.ros.resources import find_scenario
         fleet = [f for f in declare(self, "fleet", [""], "a fleet's vehicles: one namespace each, "
                                     "relative to this node's; empty: the one vehicle of 'scenario'") if f]
         if not fleet:
@@ -296,7 +296,6 @@ class DynamicsNode(Node):
         if len(files) != len(fleet):
             raise ValueError(f"parameter 'fleet_scenarios' must name one scenario per vehicle of 'fleet' "
                              f"{fleet}, got {files}")
-        from glider_sim.ros.nodes.common import ROS_ARGV
         params = params_file_list(ROS_ARGV or sys.argv)
         scenarios = [load_scenario(find_scenario(f, params, field="fleet_scenarios")) for f in files]
         self.dt_default = scenarios[0].dt_s

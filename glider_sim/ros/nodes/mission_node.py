@@ -30,7 +30,12 @@ from sensor_msgs.msg import Imu, JointState, NavSatFix, Range
 from std_msgs.msg import Bool, Float64, Header, String
 from std_srvs.srv import Trigger
 
+from glider_control.config import load_mission
+from glider_control.mission import MissionController, Observation
+from glider_control.slocum.frontseat import Frontseat
+from glider_control.slocum.reader import MissionError, read_mission
 from glider_msgs_py import names
+from glider_sim.engine.scenario import load_scenario
 from glider_sim.ros import convert
 from glider_sim.ros.nodes.common import (
     RECORD_DEPTH,
@@ -114,8 +119,6 @@ class MissionNode(Node):
             self.slocum.publish_state(0.0)
 
     def _virtual_mooring(self, autostart: bool) -> None:
-        from glider_control.config import load_mission
-        from glider_control.mission import MissionController
         self.mission = load_mission(scenario_path_parameter(self, "missions/virtual_mooring.yaml"))
         cfg = self.mission.config
         self.ctl = MissionController(cfg, self.mission.scenario.vehicle, autostart=autostart)
@@ -206,7 +209,6 @@ class MissionNode(Node):
             self._step(t)
 
     def _step(self, t: float) -> None:
-        from glider_control.mission import Observation
         if self.done:            # mission over: still acknowledge, for the rest of a single-process fleet
             self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
             return
@@ -259,8 +261,6 @@ class SlocumMode:
     every tick, its commands to the actuator topics; mission/state is the active behaviour stack."""
 
     def __init__(self, node: MissionNode, mission_file: str, autostart: bool):
-        from glider_control.slocum.reader import MissionError, read_mission
-        from glider_sim.engine.scenario import load_scenario
         self.node = node
         scenario = load_scenario(scenario_path_parameter(node, "scenarios/slocum_nsb3.yaml"))
         self.fitted = set(scenario.vehicle.actuators)
@@ -283,7 +283,6 @@ class SlocumMode:
             self.error = str(exc)
             node.get_logger().error(f"mission_file refused: {exc}")
             return
-        from glider_control.slocum.frontseat import Frontseat
         env = scenario.environment
         self.frontseat = Frontseat(mission, scenario.vehicle, start, env.origin_lat_deg, env.origin_lon_deg)
         node.get_logger().info(f"Slocum mission {mission_file}: {len(mission.behaviors)} behaviours, "

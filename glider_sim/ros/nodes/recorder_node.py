@@ -36,6 +36,7 @@ from __future__ import annotations
 import bisect
 import contextlib
 import os
+import resource
 import sys
 import threading
 import time
@@ -322,7 +323,6 @@ def _never_called(_data) -> None:
 def may_leave_idle() -> bool:
     """Linux lets a thread return from SCHED_IDLE to normal priority only with CAP_SYS_NICE
     (root) or an RLIMIT_NICE that allows nice 0 (sched(7))."""
-    import resource
     return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_NICE)[0] >= 20
 
 

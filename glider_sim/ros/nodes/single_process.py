@@ -12,7 +12,12 @@ from __future__ import annotations
 import sys
 
 from glider_msgs_py import names
+from glider_sim.ros.nodes.actuator_node import ActuatorNode
 from glider_sim.ros.nodes.common import run_nodes
+from glider_sim.ros.nodes.dynamics_node import DynamicsNode
+from glider_sim.ros.nodes.mission_node import MissionNode
+from glider_sim.ros.nodes.recorder_node import RecorderNode
+from glider_sim.ros.nodes.schedule_node import ScheduleNode
 
 
 def vehicles(argv: list[str]) -> list[tuple[str, str, list[str]]]:
@@ -27,11 +32,6 @@ def vehicles(argv: list[str]) -> list[tuple[str, str, list[str]]]:
 
 
 def main(argv=None) -> int:
-    from glider_sim.ros.nodes.actuator_node import ActuatorNode
-    from glider_sim.ros.nodes.dynamics_node import DynamicsNode
-    from glider_sim.ros.nodes.mission_node import MissionNode
-    from glider_sim.ros.nodes.recorder_node import RecorderNode
-    from glider_sim.ros.nodes.schedule_node import ScheduleNode
     argv = sys.argv if argv is None else argv
     controllers = {"mission_node": MissionNode, "schedule_node": ScheduleNode}
     plan = vehicles(argv)
