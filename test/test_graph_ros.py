@@ -1,5 +1,4 @@
 """The ROS 2 graph on real rclpy and Fast DDS (loopback): layout, robustness, lockstep runs, bags."""
-import contextlib
 import math
 import os
 import signal
@@ -9,19 +8,12 @@ import time
 from pathlib import Path
 
 import pytest
+from rosgraph import ROOT, RosClient, ros_env, signal_group, spawn, stop
 
-ROOT = Path(__file__).resolve().parent.parent
 YO = ROOT / "config/scenarios/slocum_yo.yaml"
 EXECUTABLES = ("dynamics_node", "pump_node", "battery_node", "wingtip_node", "roll_mass_node",
                "schedule_node", "recorder_node", "bag_player")
 pytestmark = pytest.mark.ros
-
-
-def ros_env(domain: int) -> dict:
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=str(ROOT) + os.pathsep + env.get("PYTHONPATH", ""))
-    return env
 
 
 def params_file(tmp_path, scenario=YO, extra: str = "") -> Path:
@@ -30,57 +22,6 @@ def params_file(tmp_path, scenario=YO, extra: str = "") -> Path:
     path = tmp_path / "graph.params.yaml"
     path.write_text(text + extra)
     return path
-
-
-class RosClient:
-    """A test-side rclpy context on its own domain, spun by hand. Its node is in the vehicle's
-    namespace (/glider by default), so the relative names of glider_msgs_py.names resolve as the
-    graph's nodes resolve them."""
-
-    def __init__(self, domain: int, namespace: str = "/glider"):
-        import rclpy
-        from rclpy.experimental import EventsExecutor
-        self.rclpy = rclpy
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("test_client", namespace=namespace, context=self.ctx)
-        self.executor = EventsExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-
-    def spin(self, seconds: float, until=None):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return False
-
-    def close(self):
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.ctx)
-
-
-def spawn(args: list, **kw) -> subprocess.Popen:
-    """A node process in its own process group (as a terminal starts it), so that `stop` reaches it and
-    anything it started (the ROS wheels' bootstrapper re-executes the interpreter)."""
-    return subprocess.Popen(args, start_new_session=True, **kw)
-
-
-def _signal_group(proc, sig) -> None:
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, sig)
-
-
-def stop(proc):
-    """Ctrl-C to the process group, as a terminal sends it; SIGKILL to the group after 15 s."""
-    if proc.poll() is None:
-        _signal_group(proc, signal.SIGINT)
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            _signal_group(proc, signal.SIGKILL)
-            proc.wait()
-    _signal_group(proc, signal.SIGKILL)           # nothing the node started outlives it
 
 
 # ---------------------------------------------------------------- ros2 run layout
@@ -204,7 +145,7 @@ def test_a_node_whose_shutdown_hangs_logs_its_stacks_before_the_launcher_kills_i
         while "spinning" not in log_path.read_text() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
         assert "spinning" in log_path.read_text(), log_path.read_text()
-        _signal_group(proc, signal.SIGINT)
+        signal_group(proc, signal.SIGINT)
         sent = time.monotonic()
         while "in finish" not in log_path.read_text() and time.monotonic() - sent < 30:
             time.sleep(0.1)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_graph_ros import ROOT, RosClient, ros_env, spawn, stop
+from rosgraph import ROOT, graph, mission_graph, node_cmd, ros_env, spawn, stop
 
 pytestmark = pytest.mark.ros
 PARAMS = ROOT / "config/ros/slocum_nsb3.params.yaml"
@@ -93,6 +93,7 @@ def test_nsb3_through_the_graph_dives_and_climbs_under_the_yo(nsb3_bag):
     assert all(abs(v) == pytest.approx(233.0) for v in pump)       # +-1000 cc clipped to the pump's +-233
     states = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
     assert any(":yo" in s for s in states) and any(":prepare_to_dive" in s for s in states)
+    assert states[-1].endswith("(done: mission_duration_s)")       # the node says why it ended
 
 
 @pytest.mark.parametrize("name, field, domain", [("bad_behavior.mi", "behavior", 151),
@@ -109,72 +110,52 @@ def test_a_refused_mission_file_leaves_mission_node_up_with_the_error_in_its_sta
     with pytest.raises(MissionError) as refused:
         read_mission(BAD / name)
     assert refused.value.field == field
-    proc = spawn([sys.executable, "-m", "glider_sim.nodes.mission_node", "--ros-args", "--params-file",
-                  str(params(tmp_path, BAD / name))], env=ros_env(domain), stdout=subprocess.DEVNULL,
-                 stderr=subprocess.STDOUT)
-    client = RosClient(domain)
-    states = []
-    try:
+    with graph([node_cmd("mission_node", "--ros-args", "--params-file", str(params(tmp_path, BAD / name)))],
+               domain) as (client, (proc,)):
+        states = []
         client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
                                         names.latched_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
         assert client.spin(60, until=lambda: bool(states) and start.service_is_ready())
         assert states[-1] == f"error: {refused.value}"
-        future = start.call_async(Trigger.Request())
-        assert client.spin(30, until=future.done)
-        assert not future.result().success and str(refused.value) in future.result().message
+        reply = client.call(start, Trigger.Request())
+        assert not reply.success and str(refused.value) in reply.message
         client.spin(2)
         assert proc.poll() is None                                 # still up
-    finally:
-        client.close()
-        stop(proc)
 
 
-@pytest.mark.skip(reason="known defect, issue 23: after mission/abort the Slocum node sometimes never "
-                         "reports done (the state stays in the yo); not yet understood")
 def test_start_and_abort_services_drive_the_slocum_mission(tmp_path):
     """autostart off: the stack stays unstarted until mission/start; mission/abort in the yo sets the
-    abend abort: the glider climbs and the node ends the mission at the surface, saying why."""
+    abend abort: the glider climbs and the node ends the mission at the surface, saying why. The mission
+    has no duration (mission_duration_s 0): the abort, sent after a wall-time wait, lands at a sim time
+    that depends on the graph's speed, and only the surfacing may end it."""
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
     from glider_msgs_py import names
     if not NSB3.is_file():
         pytest.skip("comet 2019 data not present")
-    domain = 153
     path = params(tmp_path, NSB3, **{"autostart: true": "autostart: false",
-                                     "wait_for_recorder: true": "wait_for_recorder: false"})
-    env = ros_env(domain)
-    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
-                    "--params-file", str(path)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-             for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
-                                  ("actuator_node", ["rudder"]), ("mission_node", []), ("dynamics_node", []))]
-    client = RosClient(domain)
-    states = []
-    try:
+                                     "wait_for_recorder: true": "wait_for_recorder: false",
+                                     "mission_duration_s: 1800.0": "mission_duration_s: 0.0"})
+    commands = mission_graph(("pump", "battery", "rudder"), "--params-file", str(path))
+    with graph(commands, 153) as (client, procs):
+        mission_node = procs[3]
+        states = []
         client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
                                         names.latched_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
         abort = client.node.create_client(Trigger, names.SRV_ABORT)
         assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready())
-
-        def call(cli):
-            future = cli.call_async(Trigger.Request())
-            assert client.spin(30, until=future.done)
-            return future.result()
-
         assert client.spin(30, until=lambda: bool(states))
         assert states[-1] == "slocum: waiting for mission/start"
-        assert call(start).success
+        assert client.call(start, Trigger.Request()).success
         assert client.spin(180, until=lambda: any(":yo" in s for s in states))
         client.spin(3)                                             # under way in the dive
-        reply = call(abort)
+        reply = client.call(abort, Trigger.Request())
         assert reply.success and "mission/abort service" in reply.message
         ended = "(done: aborted: mission/abort service)"
         assert client.spin(300, until=lambda: any(s.endswith(ended) for s in states)), states[-3:]
-        assert client.spin(60, until=lambda: procs[3].poll() is not None)    # and the node ends with it
-        assert procs[3].returncode == 0
-    finally:
-        client.close()
-        for p in procs:
-            stop(p)
+        assert client.spin(60, until=lambda: mission_node.poll() is not None)   # and the node ends with it
+        assert mission_node.returncode == 0
+        assert states[-1].endswith(ended)                          # nothing after the end

@@ -7,16 +7,19 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from typing import Callable, Iterable
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from glider_msgs_py import names
 from glider_sim.lockstep import ACK_TIMEOUT_S, RECORD_DEPTH, RECORDER_WINDOW_TICKS  # noqa: F401
 
 SIM_TIME = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
@@ -102,18 +105,88 @@ def scenario_parameter(node):
 
 
 STATE_ACK_TIMEOUT_S = 5.0     # wall time a state message waits for every reader to have the last one
+STATE_POLL_S = 0.002          # wall time between checks of the readers' acknowledgements while one waits
 
 
-def publish_state(pub, msg) -> None:
-    """Publish on a latched writer of depth 1 (names.latched_qos(): a late subscriber gets the
-    current state), once every reader has the previous message: a reliable keep-last writer drops
-    its oldest message when a new one comes, even for a reader that has not acknowledged it yet (the
-    recorder, which may lag behind). Waits at most STATE_ACK_TIMEOUT_S (a reader that is gone)."""
-    from rclpy.duration import Duration
-    if not pub.wait_for_all_acked(Duration(nanoseconds=int(STATE_ACK_TIMEOUT_S * 1e9))):
-        print(f"{pub.topic_name}: not every reader has the previous state after "
-              f"{STATE_ACK_TIMEOUT_S:.0f} s", file=sys.stderr)
-    pub.publish(msg)
+class LatchedState:
+    """A node's latched state writers (names.latched_qos(): transient local, depth 1, so a late
+    subscriber gets the current state) that lose no state and never wait inside a callback.
+
+    A reliable keep-last writer drops its oldest message when a new one comes, even for a reader
+    that has not acknowledged it yet (the recorder, which may lag behind). So `publish` queues a
+    state, and it goes out once every reader has acknowledged the one before it on that writer
+    (asked without waiting), or after STATE_ACK_TIMEOUT_S (a reader that is gone). `then(fn)` runs
+    `fn` (the node's tick acknowledgement) once every queue is out: until then the lockstep graph
+    waits for the tick, while the executor serves the other callbacks; a steady timer polls the
+    acknowledgements only while something waits."""
+
+    def __init__(self, node, poll_s: float = STATE_POLL_S):
+        self.node = node
+        self.queues: dict = {}                     # publisher -> deque of waiting messages
+        self.head_since: dict = {}                 # publisher -> when its first waiting message came up
+        self.held: list[Callable[[], None]] = []
+        self.timer = node.create_timer(poll_s, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.timer.cancel()
+
+    def publisher(self, msg_type, topic: str):
+        pub = self.node.create_publisher(msg_type, topic, names.latched_qos())
+        self.queues[pub] = deque()
+        return pub
+
+    @property
+    def busy(self) -> bool:
+        """A state or a held callback is still waiting."""
+        return bool(self.held) or any(self.queues.values())
+
+    def publish(self, pub, msg) -> None:
+        queue = self.queues[pub]
+        if not queue:
+            self.head_since[pub] = time.monotonic()
+        queue.append(msg)
+        if not self._flush():
+            self.timer.reset()
+
+    def then(self, fn: Callable[[], None]) -> bool:
+        """Run `fn` now if nothing waits (True), else once every queued state is out (False)."""
+        if not self.busy:
+            fn()
+            return True
+        self.held.append(fn)
+        self.timer.reset()
+        return False
+
+    def _flush(self, force: bool = False) -> bool:
+        """Publish every waiting state whose writer has all acknowledgements in (each after its
+        timeout, or all with `force`); True when no state waits any more."""
+        now = time.monotonic()
+        for pub, queue in self.queues.items():
+            while queue:
+                acked = pub.wait_for_all_acked(Duration(nanoseconds=0))
+                late = now - self.head_since[pub] >= STATE_ACK_TIMEOUT_S
+                if not (acked or late or force):
+                    break
+                if not acked:
+                    print(f"{pub.topic_name}: not every reader has the previous state after "
+                          f"{now - self.head_since[pub]:.1f} s", file=sys.stderr)
+                pub.publish(queue.popleft())
+                self.head_since[pub] = now
+        return not any(self.queues.values())
+
+    def _poll(self) -> None:
+        if not self._flush():
+            return
+        self.timer.cancel()
+        held, self.held = self.held, []
+        for fn in held:
+            fn()
+
+    def finish(self) -> None:
+        """At shutdown: publish what still waits (run_nodes then lets the readers take it)."""
+        self.timer.cancel()
+        self._flush(force=True)
+        held, self.held = self.held, []
+        for fn in held:
+            fn()
 
 
 SHUTDOWN_REPORT_S = 5.0       # after the readers' wait: a shutdown still running logs its stacks
@@ -122,7 +195,6 @@ SHUTDOWN_REPORT_S = 5.0       # after the readers' wait: a shutdown still runnin
 def _wait_for_acks(node, deadline: float) -> None:
     """Before a node goes, let every reliable reader (the recorder, which may lag behind) take
     what the node published: its history goes with it. Bounded by `deadline` (monotonic)."""
-    from rclpy.duration import Duration
     for pub in list(node.publishers):
         left = deadline - time.monotonic()
         try:

@@ -3,7 +3,8 @@
 It reads only what the vehicle would: pressure depth, IMU attitude, altimeter, GPS fixes, the
 actuators' reported positions and power, and a leak input (`faults/leak`, std_msgs/Bool).
 It is a lockstep controller of dynamics_node: it steps the controller once per `status` tick,
-after that tick's sensor messages, publishes the commands that changed, then acknowledges the tick.
+after that tick's sensor messages, publishes the commands that changed, then acknowledges the tick
+once its states are out (common.LatchedState: no wait in a callback).
 Services (std_srvs/Trigger): `mission/start`, `mission/abort`, `mission/pause_at_surface`. Topics
 and services are relative to the node's namespace: /glider unless `-r __ns:=...` moves it.
 Parameters: `scenario` (the mission YAML), `autostart`, `mission_file` (a Slocum .mi: see below), and the
@@ -13,8 +14,9 @@ sleep_s, cycles (set with `ros2 param set`; they take effect when the glider nex
 surface: at the end of the surfacing, or of PRE_DIVE before the first dive).
 With `mission_file` set, the node flies that Slocum mission (glider_control.slocum.frontseat) on the
 vehicle of `scenario` instead, on the same topics: one control cycle every u_cycle_time of sim time,
-mission/state gives the active behaviour stack; mission/start starts it (autostart false), mission/abort
-aborts it as the abend behaviour does. A file the reader refuses leaves the node up in an error state
+mission/state gives the active behaviour stack, and when the mission ends `(done: why)` (the frontseat's
+reason, or mission_duration_s); mission/start starts it (autostart false), mission/abort aborts it as the
+abend behaviour does. A file the reader refuses leaves the node up in an error state
 (mission/state `error: file:line: field: problem`), acknowledging ticks and commanding nothing.
 """
 from __future__ import annotations
@@ -34,10 +36,10 @@ from glider_msgs_py import convert, names
 from glider_sim.nodes.common import (
     RECORD_DEPTH,
     SIM_TIME,
+    LatchedState,
     declare,
     describe_sim_time,
     node_id,
-    publish_state,
     run_nodes,
     scenario_path_parameter,
 )
@@ -78,8 +80,9 @@ class MissionNode(Node):
         self.cmd = {a: self.create_publisher(Float64, names.ACTUATOR_TOPICS[a][0], pub_qos)
                     for a in self.fitted}
         self.drop_pub = self.create_publisher(Float64, names.DROP_WEIGHT, pub_qos)
-        self.state_pub = self.create_publisher(String, names.MISSION_STATE, names.latched_qos())
-        self.diag_pub = self.create_publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS, names.latched_qos())
+        self.states = LatchedState(self)        # mission/state and diagnostics: latched, none lost
+        self.state_pub = self.states.publisher(String, names.MISSION_STATE)
+        self.diag_pub = self.states.publisher(DiagnosticArray, names.MISSION_DIAGNOSTICS)
         self.ack_pub = self.create_publisher(Header, names.TICK_ACK, pub_qos)
         self.create_subscription(Float64, names.DEPTH, self._on_depth, qos)
         self.create_subscription(Imu, names.IMU, self._on_imu, qos)
@@ -106,6 +109,7 @@ class MissionNode(Node):
         self.ticks = 0
         self.last_state = ""
         self.next_diagnostics = 0.0
+        self.over = False        # the mission has ended; `done` follows once that tick's state is out
         self.done = False
         self.ready = False
         self.create_timer(0.02, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -195,24 +199,34 @@ class MissionNode(Node):
         self._try_tick()
 
     def _try_tick(self) -> None:
-        """Step once the tick's depth, IMU and altimeter messages have all arrived."""
-        while self.ready and self.pending:
+        """Step once the tick's depth, IMU and altimeter messages have all arrived, and acknowledge
+        it once its states are out (LatchedState.then: the next tick waits, the executor does not)."""
+        while self.ready and self.pending and not self.states.busy:
             t = convert.from_stamp(self.pending[0].header.stamp)
             if self.depth_count <= self.ticks or self.imu_t < t - 1e-6 or self.alt_t < t - 1e-6:
                 return
             self.pending.pop(0)
             self.ticks += 1
             self._step(t)
+            if self.states.busy:          # a state waits for its readers: acknowledge once it is out
+                self.states.then(lambda t=t: self._end_tick(t, resume=True))
+                return
+            self._end_tick(t)
+
+    def _end_tick(self, t: float, resume: bool = False) -> None:
+        self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
+        if self.over and not self.done:
+            self.done = True
+        if resume:
+            self._try_tick()
 
     def _step(self, t: float) -> None:
         from glider_control.mission import Observation
-        if self.done:            # mission over: still acknowledge, for the rest of a single-process fleet
-            self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
+        if self.over:            # mission over: still acknowledge, for the rest of a single-process fleet
             return
         roll, pitch, heading = self.attitude
         if self.slocum is not None:
             self.slocum.step(t)
-            self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
             return
         obs = Observation(t=t, depth_m=self.depth, pitch_rad=pitch, roll_rad=roll, heading_rad=heading,
                           altitude_m=self.altitude, fix=self.fix, actuators=dict(self.positions),
@@ -223,19 +237,22 @@ class MissionNode(Node):
                 self.drop_pub.publish(Float64(data=float(value)))
             else:
                 self.cmd[name].publish(Float64(data=float(value)))
-        if self.ctl.state != self.last_state or (self.ctl.done and not self.done):
+        if self.ctl.state != self.last_state or (self.ctl.done and not self.over):
             self._publish_state(t)
         elif t >= self.next_diagnostics:
             self._publish_diagnostics(t)
-        self.ack_pub.publish(Header(stamp=convert.to_stamp(t), frame_id=node_id(self)))
-        if self.ctl.done and not self.done:
+        if self.ctl.done and not self.over:
             self.get_logger().info(f"mission over: {self.ctl.state} {self.ctl.reason}")
-            self.done = True
+            self.over = True
+
+    def finish(self) -> None:
+        """At shutdown: the states still waiting go out (run_nodes then lets the readers take them)."""
+        self.states.finish()
 
     def _publish_state(self, t: float) -> None:
         ctl = self.ctl
         self.last_state = ctl.state
-        publish_state(self.state_pub, String(data=self._state_text()))
+        self.states.publish(self.state_pub, String(data=self._state_text()))
         self._publish_diagnostics(t)
         self.get_logger().info(f"t = {t:.0f} s: {self._state_text()} at {self.depth:.1f} m")
 
@@ -249,8 +266,8 @@ class MissionNode(Node):
         status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
                                   message=text,
                                   values=[KeyValue(key=k, value=v) for k, v in ctl.diagnostics().items()])
-        publish_state(self.diag_pub,
-                      DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        self.states.publish(self.diag_pub,
+                            DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
 
 
 class SlocumMode:
@@ -274,6 +291,7 @@ class SlocumMode:
                         "at a UTC time counts from it)", 0.0, math.inf)
         self.running = autostart
         self.error: str | None = None
+        self.ended: str | None = None        # why the mission ended (the frontseat's reason or the duration)
         self.frontseat = None
         self.last_text = ""
         try:
@@ -293,11 +311,12 @@ class SlocumMode:
             return f"error: {self.error}"
         if not self.running:
             return "slocum: waiting for mission/start"
-        return self.frontseat.state_text()
+        text = self.frontseat.state_text()
+        return text if self.frontseat.done or not self.ended else f"{text} (done: {self.ended})"
 
     def step(self, t: float) -> None:
         node, fs = self.node, self.frontseat
-        if fs is not None and self.running and not node.done:
+        if fs is not None and self.running and not node.over:
             if node.fix is not None:
                 fs.gps(*node.fix)
                 node.fix = None
@@ -306,9 +325,9 @@ class SlocumMode:
             for name, value in (commands or {}).items():
                 node.cmd[name].publish(Float64(data=float(value)))
             if fs.done or (self.duration_s > 0 and t >= self.duration_s):
-                why = fs.done or "mission_duration_s"
-                node.get_logger().info(f"t = {t:.0f} s: Slocum mission over: {why}")
-                node.done = True
+                self.ended = fs.done or "mission_duration_s"     # mission/state says why, either way
+                node.get_logger().info(f"t = {t:.0f} s: Slocum mission over: {self.ended}")
+                node.over = True
         self.publish_state(t)
 
     def publish_state(self, t: float) -> None:
@@ -316,12 +335,12 @@ class SlocumMode:
         if text == self.last_text:
             return
         self.last_text = text
-        publish_state(self.node.state_pub, String(data=text))
+        self.node.states.publish(self.node.state_pub, String(data=text))
         level = DiagnosticStatus.ERROR if self.error else DiagnosticStatus.OK
         status = DiagnosticStatus(level=level, name="glider/mission", hardware_id="mission_node",
                                   message=text)
-        publish_state(self.node.diag_pub,
-                      DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
+        self.node.states.publish(self.node.diag_pub,
+                                 DiagnosticArray(header=Header(stamp=convert.to_stamp(t)), status=[status]))
         self.node.get_logger().info(f"t = {t:.0f} s: {text} at {self.node.depth:.1f} m")
 
     def start(self) -> tuple[bool, str]:
