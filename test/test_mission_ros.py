@@ -1,16 +1,12 @@
 """mission_node in the ROS 2 graph (real rclpy, Fast DDS on loopback): the default mission, moved
 onto a 500 m seabed, gives the engine's state sequence and surfacings, and its recording is complete
 on a loaded machine; services and parameters drive it."""
-import contextlib
 import math
-import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from test_graph_ros import ROOT, RosClient, ros_env, spawn, stop
+from rosgraph import ROOT, busy_cores, graph, mission_graph
 
 pytestmark = pytest.mark.ros
 MISSION = ROOT / "config/missions/virtual_mooring.yaml"
@@ -34,20 +30,6 @@ def engine_run(shallow_mission):
     from glider_control.config import load_mission
     from glider_control.runner import MissionRunner
     return MissionRunner(load_mission(shallow_mission)).run()
-
-
-@contextlib.contextmanager
-def busy_cores(count: int = 2):
-    """`count` CPU-bound processes (each in its own process group) while the block runs."""
-    procs = [subprocess.Popen([sys.executable, "-c", "while True:\n    pass\n"], start_new_session=True)
-             for _ in range(count)]
-    try:
-        yield procs
-    finally:
-        for proc in procs:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
 
 
 @pytest.fixture(scope="module")
@@ -145,16 +127,9 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
     params.write_text(PARAMS.read_text().replace("../missions/virtual_mooring.yaml", str(MISSION))
                       .replace("autostart: true", "autostart: false")
                       .replace("wait_for_recorder: true", "wait_for_recorder: false"))
-    env = ros_env(domain)
-    procs = [spawn([sys.executable, "-m", f"glider_sim.nodes.{module}", *args, "--ros-args",
-                    "--params-file", str(params)], env=env, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.STDOUT)
-             for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
-                                  ("actuator_node", ["roll_mass"]), ("mission_node", []),
-                                  ("dynamics_node", []))]
-    client = RosClient(domain)
-    states = []
-    try:
+    with graph(mission_graph(("pump", "battery", "roll_mass"), "--params-file", str(params)),
+               domain) as (client, procs):
+        states = []
         client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
                                         names.reliable_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
@@ -162,28 +137,18 @@ def test_start_abort_services_and_parameter_checks(tmp_path):
         set_params = client.node.create_client(SetParameters, "mission_node/set_parameters")
         assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready()
                            and set_params.service_is_ready())
-
-        def call(cli, request):
-            future = cli.call_async(request)
-            assert client.spin(30, until=future.done)
-            return future.result()
-
-        bad = call(set_params, SetParameters.Request(
+        bad = client.call(set_params, SetParameters.Request(
             parameters=[Parameter("watch_circle_radius_m", value=0.0).to_parameter_msg()]))
         assert not bad.results[0].successful and "circle_radius_m" in bad.results[0].reason
         client.spin(3)
         assert states == ["IDLE"] or states == []             # waiting for /start
-        assert call(start, Trigger.Request()).success
+        assert client.call(start, Trigger.Request()).success
         assert client.spin(120, until=lambda: "DIVE" in states)
         client.spin(2)
-        reply = call(abort, Trigger.Request())
+        reply = client.call(abort, Trigger.Request())
         assert reply.success and "abort_requested" in reply.message
         assert client.spin(180,
                            until=lambda: procs[3].poll() is not None)   # mission_node exits at the surface
         client.spin(1)
         assert states[-1] == "EMERGENCY_ASCENT: abort_requested"
         assert procs[3].returncode == 0
-    finally:
-        client.close()
-        for p in procs:
-            stop(p)

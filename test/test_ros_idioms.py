@@ -3,25 +3,15 @@
 QoS it would pick) getting the current /clock and mission state, and the one rclpy call that is not
 documented API (the recorder's batch take). Every process runs in its own process group."""
 import math
-import sys
 import time
 
 import pytest
-from test_graph_ros import ROOT, YO, RosClient, ros_env, spawn, stop
+from rosgraph import ROOT, RosClient, graph, mission_graph, node_cmd
+from test_graph_ros import YO
 
 pytestmark = pytest.mark.ros
 MISSION_PARAMS = ROOT / "config/ros/mission.params.yaml"
 MISSION = ROOT / "config/missions/virtual_mooring.yaml"
-
-
-def node_cmd(module: str, *args: str) -> list[str]:
-    return [sys.executable, "-m", f"glider_sim.nodes.{module}", *args]
-
-
-def call(client, cli, request, timeout=30.0):
-    future = cli.call_async(request)
-    assert client.spin(timeout, until=future.done), f"no answer from {cli.srv_name}"
-    return future.result()
 
 
 def describe(client, node: str) -> dict:
@@ -30,8 +20,8 @@ def describe(client, node: str) -> dict:
     listing = client.node.create_client(ListParameters, f"{node}/list_parameters")
     describing = client.node.create_client(DescribeParameters, f"{node}/describe_parameters")
     assert client.spin(90, until=lambda: listing.service_is_ready() and describing.service_is_ready()), node
-    names = call(client, listing, ListParameters.Request()).result.names
-    descriptors = call(client, describing, DescribeParameters.Request(names=names)).descriptors
+    names = client.call(listing, ListParameters.Request()).result.names
+    descriptors = client.call(describing, DescribeParameters.Request(names=names)).descriptors
     return {d.name: d for d in descriptors}
 
 
@@ -50,25 +40,18 @@ def test_every_parameter_of_every_node_has_a_description_a_type_and_its_range(tm
     writer.add_topic("/_unheard", "std_msgs/msg/Float64")
     writer.write("/_unheard", serialize_message(Float64()), 0)
     writer.close()
-    env = ros_env(domain)
-    procs = [
-        spawn(node_cmd("single_process", "--record", "--vehicle", "/:mission_node:pump,battery,roll_mass",
-                       "--ros-args", "--params-file", str(MISSION_PARAMS), "-p", f"scenario:={MISSION}",
-                       "-p", f"output:={tmp_path / 'bag'}", "-p", "autostart:=false"), env=env),
-        spawn(node_cmd("schedule_node", "--ros-args", "-r", "__ns:=/elsewhere", "-p", f"scenario:={YO}"),
-              env=env),
-        spawn(node_cmd("bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", "publish_clock:=false",
-                       "-p", "wait_for_subscribers_s:=120"), env=env),
+    commands = [
+        node_cmd("single_process", "--record", "--vehicle", "/:mission_node:pump,battery,roll_mass",
+                 "--ros-args", "--params-file", str(MISSION_PARAMS), "-p", f"scenario:={MISSION}",
+                 "-p", f"output:={tmp_path / 'bag'}", "-p", "autostart:=false"),
+        node_cmd("schedule_node", "--ros-args", "-r", "__ns:=/elsewhere", "-p", f"scenario:={YO}"),
+        node_cmd("bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", "publish_clock:=false",
+                 "-p", "wait_for_subscribers_s:=120"),
     ]
-    client = RosClient(domain)
-    try:
+    with graph(commands, domain, stdout=None, stderr=None) as (client, _procs):
         nodes = ["/glider/dynamics_node", "/glider/mission_node", "/glider/pump_node", "/glider/battery_node",
                  "/glider/roll_mass_node", "/recorder_node", "/elsewhere/schedule_node", "/bag_player"]
         described = {node: describe(client, node) for node in nodes}
-    finally:
-        client.close()
-        for proc in procs:
-            stop(proc)
     for node, params in described.items():
         assert {"use_sim_time", "start_type_description_service"} <= set(params), node
         for name, d in params.items():
@@ -107,20 +90,12 @@ def echo_qos(node, topic: str):
 def glider2(tmp_path_factory):
     """The mission graph's nodes (dynamics_node, mission_node, the actuator nodes) each started with
     `-r __ns:=/glider2`, a paused mission (autostart false); a client node in /glider2."""
-    domain = 65
-    params = ["--ros-args", "-r", "__ns:=/glider2", "--params-file", str(MISSION_PARAMS),
+    params = ["-r", "__ns:=/glider2", "--params-file", str(MISSION_PARAMS),
               "-p", f"scenario:={MISSION}", "-p", "autostart:=false", "-p", "wait_for_recorder:=false",
               "-p", "real_time_factor:=20.0"]
-    env = ros_env(domain)
-    procs = [spawn(node_cmd("actuator_node", actuator, *params), env=env)
-             for actuator in ("pump", "battery", "roll_mass")]
-    procs += [spawn(node_cmd("mission_node", *params), env=env),
-              spawn(node_cmd("dynamics_node", *params), env=env)]
-    client = RosClient(domain, namespace="/glider2")
-    yield client
-    client.close()
-    for proc in procs:
-        stop(proc)
+    with graph(mission_graph(("pump", "battery", "roll_mass"), *params), 65, namespace="/glider2",
+               stdout=None, stderr=None) as (client, _procs):
+        yield client
 
 
 def test_a_node_started_with_ns_glider2_uses_glider2(glider2):
@@ -162,7 +137,7 @@ def test_a_late_echo_gets_the_current_clock_and_the_current_mission_state(glider
     assert states == ["IDLE"]
     start = client.node.create_client(Trigger, names.SRV_START)
     assert client.spin(30, until=start.service_is_ready)
-    assert call(client, start, Trigger.Request()).success
+    assert client.call(start, Trigger.Request()).success
     assert client.spin(120, until=lambda: len(states) >= 2), states        # PRE_DIVE, then DIVE ...
     client.spin(1.0)
     now_clock, now_state = clock[-1], states[-1]

@@ -1,15 +1,17 @@
 """A Slocum mission file through the ROS 2 graph (real rclpy, Fast DDS on loopback): mission_node's
 `mission_file` flies comet's nsb3.mi on the G2 graph (config/ros/slocum_nsb3.params.yaml) and the bag
 shows its yo; a mission file the reader refuses leaves mission_node up with the reader's error in its
-state. Domains 150-169 only."""
+state; mission/start and mission/abort drive it. The recorded run is on a loaded machine. Domains 150-169
+only."""
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from rosgraph import ROOT, graph, mission_graph, node_cmd, ros_env, spawn, stop
+from rosgraph import ROOT, busy_cores, graph, mission_graph, node_cmd, ros_env, spawn, stop
 
 pytestmark = pytest.mark.ros
 PARAMS = ROOT / "config/ros/slocum_nsb3.params.yaml"
@@ -57,20 +59,40 @@ def half_cycles(depths: list[float]) -> list[float]:
 
 @pytest.fixture(scope="module")
 def nsb3_bag(tmp_path_factory):
-    """nsb3.mi for 30 min of sim time through `glider-sim launch` (the multi-process graph, recorded)."""
+    """nsb3.mi for 30 min of sim time through `glider-sim launch` (the multi-process graph, recorded),
+    while two CPU-bound processes hold both cores from before the first node starts until the end."""
     if not NSB3.is_file():
         pytest.skip("comet 2019 data not present")
     tmp = tmp_path_factory.mktemp("slocum")
     out = tmp / "bag"
-    proc = spawn([str(Path(sys.executable).with_name("glider-sim")), "launch", "--config",
-                  str(params(tmp, NSB3)), "--out", str(out), "--timeout", "900"],
-                 env=ros_env(150), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        log, _ = proc.communicate(timeout=1000)
-    finally:
-        stop(proc)
+    with busy_cores(2) as hogs:
+        proc = spawn([str(Path(sys.executable).with_name("glider-sim")), "launch", "--config",
+                      str(params(tmp, NSB3)), "--out", str(out), "--timeout", "900"],
+                     env=ros_env(150), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            log, _ = proc.communicate(timeout=1000)
+        finally:
+            stop(proc)
+        assert all(hog.poll() is None for hog in hogs)             # the load lasted the whole run
     assert proc.returncode == 0, log
     return out
+
+
+def logged_states(log: Path) -> list[str]:
+    """The mission/state texts mission_node logged as it published them ('t = 5 s: <text> at 0.1 m')."""
+    return re.findall(r"\]: t = \d+ s: (slocum: .*) at -?[\d.]+ m$", log.read_text(), flags=re.M)
+
+
+@pytest.mark.slow
+def test_the_loaded_nsb3_bag_is_complete_tick_by_tick_with_every_state(nsb3_bag):
+    """Flow control and the latched states: the load slows the graph instead of losing data. Every tick
+    is in the bag, and every state mission_node published (its log) is in it, in order."""
+    from glider_sim.lockstep import lockstep_gaps
+    assert lockstep_gaps(nsb3_bag, actuators=3) == {}                  # pump, battery, rudder
+    published = logged_states(nsb3_bag.parent / "bag_logs" / "glider_mission_node.log")
+    recorded = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
+    assert len(published) >= 4                                         # start, prepare_to_dive, yo, end
+    assert recorded == published
 
 
 @pytest.mark.slow
