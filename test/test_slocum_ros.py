@@ -89,7 +89,7 @@ def test_the_loaded_nsb3_bag_is_complete_tick_by_tick_with_every_state(nsb3_bag)
     is in the bag, and every state mission_node published (its log) is in it, in order."""
     from glider_sim.lockstep import lockstep_gaps
     assert lockstep_gaps(nsb3_bag, actuators=3) == {}                  # pump, battery, rudder
-    published = logged_states(nsb3_bag.parent / "bag_logs" / "glider_mission_node.log")
+    published = logged_states(nsb3_bag.parent / "bag_logs" / "mission_node.log")
     recorded = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
     assert len(published) >= 4                                         # start, prepare_to_dive, yo, end
     assert recorded == published
