@@ -1,15 +1,17 @@
 """A Slocum mission file through the ROS 2 graph (real rclpy, Fast DDS on loopback): mission_node's
 `mission_file` flies comet's nsb3.mi on the G2 graph (config/ros/slocum_nsb3.params.yaml) and the bag
 shows its yo; a mission file the reader refuses leaves mission_node up with the reader's error in its
-state. Domains 150-169 only."""
+state; mission/start and mission/abort drive it. The recorded run is on a loaded machine. Domains 150-169
+only."""
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from test_graph_ros import ROOT, RosClient, ros_env, spawn, stop
+from rosgraph import ROOT, busy_cores, graph, mission_graph, node_cmd, ros_env, spawn, stop
 
 pytestmark = pytest.mark.ros
 PARAMS = ROOT / "config/ros/slocum_nsb3.params.yaml"
@@ -57,20 +59,40 @@ def half_cycles(depths: list[float]) -> list[float]:
 
 @pytest.fixture(scope="module")
 def nsb3_bag(tmp_path_factory):
-    """nsb3.mi for 30 min of sim time through `glider-sim launch` (the multi-process graph, recorded)."""
+    """nsb3.mi for 30 min of sim time through `glider-sim launch` (the multi-process graph, recorded),
+    while two CPU-bound processes hold both cores from before the first node starts until the end."""
     if not NSB3.is_file():
         pytest.skip("comet 2019 data not present")
     tmp = tmp_path_factory.mktemp("slocum")
     out = tmp / "bag"
-    proc = spawn([str(Path(sys.executable).with_name("glider-sim")), "launch", "--config",
-                  str(params(tmp, NSB3)), "--out", str(out), "--timeout", "900"],
-                 env=ros_env(150), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        log, _ = proc.communicate(timeout=1000)
-    finally:
-        stop(proc)
+    with busy_cores(2) as hogs:
+        proc = spawn([str(Path(sys.executable).with_name("glider-sim")), "launch", "--config",
+                      str(params(tmp, NSB3)), "--out", str(out), "--timeout", "900"],
+                     env=ros_env(150), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            log, _ = proc.communicate(timeout=1000)
+        finally:
+            stop(proc)
+        assert all(hog.poll() is None for hog in hogs)             # the load lasted the whole run
     assert proc.returncode == 0, log
     return out
+
+
+def logged_states(log: Path) -> list[str]:
+    """The mission/state texts mission_node logged as it published them ('t = 5 s: <text> at 0.1 m')."""
+    return re.findall(r"\]: t = \d+ s: (slocum: .*) at -?[\d.]+ m$", log.read_text(), flags=re.M)
+
+
+@pytest.mark.slow
+def test_the_loaded_nsb3_bag_is_complete_tick_by_tick_with_every_state(nsb3_bag):
+    """Flow control and the latched states: the load slows the graph instead of losing data. Every tick
+    is in the bag, and every state mission_node published (its log) is in it, in order."""
+    from glider_sim.ros.lockstep import lockstep_gaps
+    assert lockstep_gaps(nsb3_bag, actuators=3) == {}                  # pump, battery, rudder
+    published = logged_states(nsb3_bag.parent / "bag_logs" / "mission_node.log")
+    recorded = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
+    assert len(published) >= 4                                         # start, prepare_to_dive, yo, end
+    assert recorded == published
 
 
 @pytest.mark.slow
@@ -93,6 +115,7 @@ def test_nsb3_through_the_graph_dives_and_climbs_under_the_yo(nsb3_bag):
     assert all(abs(v) == pytest.approx(233.0) for v in pump)       # +-1000 cc clipped to the pump's +-233
     states = [s for _, s in topic_series(nsb3_bag, "/glider/mission/state")]
     assert any(":yo" in s for s in states) and any(":prepare_to_dive" in s for s in states)
+    assert states[-1].endswith("(done: mission_duration_s)")       # the node says why it ended
 
 
 @pytest.mark.parametrize("name, field, domain", [("bad_behavior.mi", "behavior", 151),
@@ -109,72 +132,52 @@ def test_a_refused_mission_file_leaves_mission_node_up_with_the_error_in_its_sta
     with pytest.raises(MissionError) as refused:
         read_mission(BAD / name)
     assert refused.value.field == field
-    proc = spawn([sys.executable, "-m", "glider_sim.ros.nodes.mission_node", "--ros-args", "--params-file",
-                  str(params(tmp_path, BAD / name))], env=ros_env(domain), stdout=subprocess.DEVNULL,
-                 stderr=subprocess.STDOUT)
-    client = RosClient(domain)
-    states = []
-    try:
+    with graph([node_cmd("mission_node", "--ros-args", "--params-file", str(params(tmp_path, BAD / name)))],
+               domain) as (client, (proc,)):
+        states = []
         client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
                                         names.latched_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
         assert client.spin(60, until=lambda: bool(states) and start.service_is_ready())
         assert states[-1] == f"error: {refused.value}"
-        future = start.call_async(Trigger.Request())
-        assert client.spin(30, until=future.done)
-        assert not future.result().success and str(refused.value) in future.result().message
+        reply = client.call(start, Trigger.Request())
+        assert not reply.success and str(refused.value) in reply.message
         client.spin(2)
         assert proc.poll() is None                                 # still up
-    finally:
-        client.close()
-        stop(proc)
 
 
-@pytest.mark.skip(reason="known defect, issue 23: after mission/abort the Slocum node sometimes never "
-                         "reports done (the state stays in the yo); not yet understood")
 def test_start_and_abort_services_drive_the_slocum_mission(tmp_path):
     """autostart off: the stack stays unstarted until mission/start; mission/abort in the yo sets the
-    abend abort: the glider climbs and the node ends the mission at the surface, saying why."""
+    abend abort: the glider climbs and the node ends the mission at the surface, saying why. The mission
+    has no duration (mission_duration_s 0): the abort, sent after a wall-time wait, lands at a sim time
+    that depends on the graph's speed, and only the surfacing may end it."""
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
     from glider_msgs_py import names
     if not NSB3.is_file():
         pytest.skip("comet 2019 data not present")
-    domain = 153
     path = params(tmp_path, NSB3, **{"autostart: true": "autostart: false",
-                                     "wait_for_recorder: true": "wait_for_recorder: false"})
-    env = ros_env(domain)
-    procs = [spawn([sys.executable, "-m", f"glider_sim.ros.nodes.{module}", *args, "--ros-args",
-                    "--params-file", str(path)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-             for module, args in (("actuator_node", ["pump"]), ("actuator_node", ["battery"]),
-                                  ("actuator_node", ["rudder"]), ("mission_node", []), ("dynamics_node", []))]
-    client = RosClient(domain)
-    states = []
-    try:
+                                     "wait_for_recorder: true": "wait_for_recorder: false",
+                                     "mission_duration_s: 1800.0": "mission_duration_s: 0.0"})
+    commands = mission_graph(("pump", "battery", "rudder"), "--params-file", str(path))
+    with graph(commands, 153) as (client, procs):
+        mission_node = procs[3]
+        states = []
         client.node.create_subscription(String, names.MISSION_STATE, lambda m: states.append(m.data),
                                         names.latched_qos())
         start = client.node.create_client(Trigger, names.SRV_START)
         abort = client.node.create_client(Trigger, names.SRV_ABORT)
         assert client.spin(60, until=lambda: start.service_is_ready() and abort.service_is_ready())
-
-        def call(cli):
-            future = cli.call_async(Trigger.Request())
-            assert client.spin(30, until=future.done)
-            return future.result()
-
         assert client.spin(30, until=lambda: bool(states))
         assert states[-1] == "slocum: waiting for mission/start"
-        assert call(start).success
+        assert client.call(start, Trigger.Request()).success
         assert client.spin(180, until=lambda: any(":yo" in s for s in states))
         client.spin(3)                                             # under way in the dive
-        reply = call(abort)
+        reply = client.call(abort, Trigger.Request())
         assert reply.success and "mission/abort service" in reply.message
         ended = "(done: aborted: mission/abort service)"
         assert client.spin(300, until=lambda: any(s.endswith(ended) for s in states)), states[-3:]
-        assert client.spin(60, until=lambda: procs[3].poll() is not None)    # and the node ends with it
-        assert procs[3].returncode == 0
-    finally:
-        client.close()
-        for p in procs:
-            stop(p)
+        assert client.spin(60, until=lambda: mission_node.poll() is not None)   # and the node ends with it
+        assert mission_node.returncode == 0
+        assert states[-1].endswith(ended)                          # nothing after the end
