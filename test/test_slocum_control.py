@@ -51,8 +51,9 @@ def test_prepare_to_dive_then_yo_then_surface_when_stack_idle():
             turns.append(round(depth, 1))
             last = c.c_ballast_pumped
     # 4 half cycles: dive to 20 m, climb to 2 m, dive, climb; then the surface behaviour (stack idle)
-    # climbs on (c_bpump_value 1000 -> 233), so the pump does not turn at the last 2 m
-    assert turns == [pytest.approx(20.4), pytest.approx(1.8), pytest.approx(20.4)]
+    # climbs on (c_bpump_value 1000 -> 233), so the pump does not turn at the last 2 m. The targets are
+    # seen at 20.4 m and 1.8 m; the pump reverses one cycle (0.6 m) later, when the next leg starts
+    assert turns == [pytest.approx(21.0), pytest.approx(1.2), pytest.approx(21.0)]
     assert ctl.done == "mission complete (surface end_action quit)"
     assert any(e.startswith("surface 1 active") for _, e in ctl.events)
 
@@ -130,3 +131,18 @@ def test_set_heading_fin_and_utc_start():
     spec.args["when_utc_min"] = Arg("when_utc_min", "min", 30, "x", 0)
     noon = 1566304200.0                                                  # 2019-08-20 12:30:00 UTC
     assert C.utc_due(spec, noon + 30) and not C.utc_due(spec, noon - 1) and not C.utc_due(spec, noon + 61)
+
+
+def test_the_next_leg_commands_one_cycle_after_the_target_is_seen():
+    """The yo's dive_to completes in the cycle that sees the altitude target and climb_to commands from the
+    next cycle on, as a Slocum's yo switches its sub-behaviours; the leg index turns at once."""
+    ctl = small()
+    ctl.cycle(g(0, 0.0, fix=(54.33, 7.41)))
+    yo = next(b for b in ctl.behaviors if b.name == "yo")
+    pumps = []
+    for k, alt in enumerate((9.0, 9.0, 9.0, 3.0, 3.0, 3.0, 3.0)):       # m_altitude: mean of 3 good ones
+        c = ctl.cycle(g(4 + 4 * k, 10.0 + k, altitude=alt))
+        pumps.append((yo.leg, c.c_ballast_pumped))
+    # m_altitude 9, 9, 9, 7, 5, 3 m: the 4 m target is seen in the sixth cycle
+    assert pumps[:6] == [(0, -233.0)] * 5 + [(1, -233.0)]               # the dive holds in that cycle
+    assert pumps[6] == (1, 233.0)                                       # the climb commands from the next

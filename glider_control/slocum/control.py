@@ -172,6 +172,11 @@ class Yo(Beh):
             self.ctl.inflections.append((g["m_present_time"], g["m_depth"]))
             self.leg = 1 - self.leg
             self.ctl.reset_stall()
+            # the finished leg holds its commands for this cycle and the next leg commands from the next
+            # one: a Slocum yo completes its dive_to/climb_to sub-behaviour in one cycle and starts the
+            # other in the following cycle, so the pump reverses one u_cycle_time after the target is seen
+            # (every turn of the comet dbd files: c_ballast_pumped flips one record after m_depth <= target)
+            return leg.commands() if not self.finished(g) else {}
         return self.legs[self.leg].commands() if not self.finished(g) else {}
 
     def finished(self, g):
