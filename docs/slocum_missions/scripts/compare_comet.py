@@ -17,6 +17,25 @@ SEGMENTS = [("222-02-154", "nsb3"), ("222-02-156", "nsb3"), ("218-00-034", "spir
 MISSION = dict(SEGMENTS)
 # the segment the trim is estimated on -> the segments flown with it (never the same one)
 CALIBRATIONS = {"218-00-034": ("222-02-154", "222-02-156"), "222-02-154": ("222-02-156", "218-00-034")}
+# the held-out hindcast drawn for the README: both flights, real and simulated, in one PNG
+README_PLOT = ("222-02-156", "222-02-154")      # (segment, trim from)
+
+
+def side_by_side(pngs: list[Path], out: Path, title: str) -> None:
+    """One PNG of the given plots next to each other, at their own aspect ratios."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    images = [plt.imread(p) for p in pngs]
+    widths = [im.shape[1] / im.shape[0] for im in images]
+    fig, axes = plt.subplots(1, len(images), figsize=(4.5 * sum(widths), 4.5),
+                             gridspec_kw={"width_ratios": widths})
+    for ax, im in zip(axes, images):
+        ax.imshow(im)
+        ax.axis("off")
+    fig.suptitle(title)
+    fig.savefig(out, dpi=110, bbox_inches="tight")
+    plt.close(fig)
 
 
 def main() -> int:
@@ -43,6 +62,11 @@ def main() -> int:
             for seg in flown:
                 out = Path(tmp) / f"{seg}-{calib}"
                 results[(seg, f"hindcast, trim from {calib}")] = fly(seg, "hindcast", out, calib)
+                if (seg, calib) == README_PLOT:
+                    side_by_side([out / "depth_profile.png", out / "plan_view.png"],
+                                 HERE / f"hindcast_{seg}_trim_{calib}.png",
+                                 f"comet {seg} ({MISSION[seg]}.mi), real (grey) and simulated (blue); "
+                                 f"trim estimated on {calib}")
         for seg, mission in SEGMENTS:
             for case in ("hindcast", "forecast"):
                 out = Path(tmp) / f"{seg}-{case}"
