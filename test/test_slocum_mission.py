@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glider_control.slocum.reader import ddmm_to_deg, read_mission
+from glider_control.slocum.reader import ddmm_to_deg, deg_to_ddmm, read_mission
 from glider_control.slocum.replay import inflections, metrics
 from glider_control.slocum.run import SlocumRun, Start
+from glider_sim.frames import latlon_from_local
 from glider_sim.gap.flight_model import FlightParams
 from glider_sim.vehicle import load_vehicle
 
@@ -46,8 +47,10 @@ def test_small_mission_flies_on_the_engine():
     z = [r["m_depth"] for r in rows]
     turns = inflections(np.array(t), np.array(z))
     assert [k for _, _, k in turns] == ["bottom", "top", "bottom"]
-    assert 20.0 <= turns[0][1] <= 21.5 and 20.0 <= turns[2][1] <= 21.5      # d_target_depth 20 m
-    assert 0.8 <= turns[1][1] <= 2.0                                         # c_target_depth 2 m
+    # the targets are seen at 20 m and 2 m; the pump reverses one cycle later and the glider coasts on
+    # while it pumps, by 0.6 m per cycle at 0.15 m/s plus the reversal
+    assert 20.0 <= turns[0][1] <= 22.5 and 20.0 <= turns[2][1] <= 22.5      # d_target_depth 20 m
+    assert 0.3 <= turns[1][1] <= 2.0                                         # c_target_depth 2 m
     assert {r["c_ballast_pumped"] for r in rows} <= {-233.0, 233.0}          # 1000 clipped to the pump
     dive = [r for r in rows if r["m_depth"] > 5]
     assert all(abs(r["m_battpos"] - 0.405) < 0.03 for r in dive)             # d_/c_pitch_value 0.405 in
@@ -57,6 +60,30 @@ def test_small_mission_flies_on_the_engine():
     assert any(e == "waypoint 0 achieved" for _, e in run.ctl.events)
     lat_end = ddmm_to_deg(rows[-1]["x_true_lat"])
     assert lat_end > 54.3333 + 0.001                                         # went north (> 110 m)
+
+
+def test_positions_of_the_table_are_the_dead_reckoning_and_the_true_track():
+    """m_lat/m_lon are the dead reckoning m_x_lmc/m_y_lmc about the start and x_true_lat/lon the engine's
+    position, in DDMM.mmm: the table's positions (converted for all rows at once) equal the scalar
+    conversion of each row, also when the run is flown in two calls."""
+    mission = read_mission(DATA / "missions" / "small.mi")
+    start = Start(t0=T0, lat=54.3333, lon=7.41667, water_depth_m=30.0)
+    run = SlocumRun(mission, load_vehicle(G2), start)
+    north_east = []
+    step = run.sim.step
+
+    def step_and_keep(dt):                                # the true position at each row, before the step
+        north_east.append((float(run.sim.x[0]), float(run.sim.x[1])))
+        step(dt)
+    run.sim.step = step_and_keep
+    run.run(0.05).run(1.0)                                # the mission quits after its 4 half cycles
+    assert len(run.rows) == len(north_east) > 150
+    for r, (n, e) in zip(run.rows, north_east):
+        lat, lon = latlon_from_local(r["m_y_lmc"], r["m_x_lmc"], start.lat, start.lon)
+        assert (r["m_lat"], r["m_lon"]) == (deg_to_ddmm(lat), deg_to_ddmm(lon))
+        lat, lon = latlon_from_local(n, e, start.lat, start.lon)
+        assert (r["x_true_lat"], r["x_true_lon"]) == (deg_to_ddmm(lat), deg_to_ddmm(lon))
+    assert run.rows[-1]["x_true_lat"] > run.rows[0]["x_true_lat"] + 0.03     # went north (> 55 m)
 
 
 def test_cli_writes_dbd_named_table_and_plots(tmp_path):

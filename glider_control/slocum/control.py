@@ -52,6 +52,9 @@ class Commands:
     c_ballast_pumped: float | None = None
 
 
+NO_COMMANDS: dict = {}      # an inactive behaviour's commands (shared; never written to)
+
+
 class Beh:
     """A behaviour: its arguments, state and start condition; subclasses give `act` (the commands) and
     `finished` (the stop condition)."""
@@ -59,6 +62,7 @@ class Beh:
     def __init__(self, spec: Behavior, ctl: "LayeredControl", index: int):
         self.spec, self.ctl, self.index = spec, ctl, index
         self.name = spec.name
+        self.args = {k: a.value for k, a in spec.args.items()}     # read once: the arguments never change
         self.state = UNINITED
         self.start_when = int(spec.get("start_when", R.IMMEDIATELY))
         self.when_secs = spec.get("when_secs", 0.0)
@@ -66,7 +70,7 @@ class Beh:
         self.t_ref = ctl.t0                      # every-when_secs timer start
 
     def arg(self, name: str, default: float) -> float:
-        return self.spec.get(name, default)
+        return self.args.get(name, default)
 
     def can_start(self, g: dict, busy: set[str]) -> bool:
         """start_when (reader.START_WHEN), `busy`: the axes commanded by the behaviours below."""
@@ -91,13 +95,13 @@ class Beh:
 
     def update(self, g: dict, busy: set[str]) -> dict:
         """Advance the state machine; returns the commands {axis: (name, value)} when active."""
-        if self.state == UNINITED:
-            self.state = WAITING
-        if self.state == WAITING and self.can_start(g, busy):
+        if self.state != ACTIVE:
+            if self.state == UNINITED:
+                self.state = WAITING
+            if self.state != WAITING or not self.can_start(g, busy):
+                return NO_COMMANDS
             self.state, self.t_active, self.t_ref = ACTIVE, g["m_present_time"], g["m_present_time"]
             self.activate(g)
-        if self.state != ACTIVE:
-            return {}
         out = self.act(g)
         if self.finished(g):
             self.complete(g)
@@ -107,7 +111,7 @@ class Beh:
         pass
 
     def act(self, g: dict) -> dict:
-        return {}
+        return NO_COMMANDS
 
     def finished(self, g: dict) -> bool:
         return False
@@ -142,9 +146,11 @@ class UpDown:
         self.bpump = a("bpump_value", -233.0 if diving else 233.0)
         self.pitch = pitch_command(a("use_pitch", 3), a("pitch_value", -0.4363 if diving else 0.4363))
         self.hover_for, self.stalled_for = a("stop_when_hover_for", 180.0), a("stop_when_stalled_for", 240.0)
+        self._commands = {"pitch": self.pitch, "bpump": ("c_ballast_pumped", self.bpump)}
 
     def commands(self) -> dict:
-        return {"pitch": self.pitch, "bpump": ("c_ballast_pumped", self.bpump)}
+        """The leg's commands (one dict, built once: the caller only reads it)."""
+        return self._commands
 
     def done(self, g: dict, ctl: "LayeredControl") -> bool:
         z, alt = g["m_depth"], g["m_altitude"]
@@ -307,6 +313,8 @@ class Abend(Beh):
     the glider then climbs with full buoyancy and the mission ends at the surface."""
 
     def activate(self, g):
+        self.abort_limits = tuple(self.arg(k, -1.0) for k in
+                                  ("overtime", "samedepth_for", "max_wpt_distance", "stalled_for"))
         self.same_ref = (g["m_present_time"], g["m_depth"])
         self.next_sample = g["m_present_time"]
 
@@ -314,8 +322,7 @@ class Abend(Beh):
         ctl, t = self.ctl, g["m_present_time"]
         if ctl.aborted is None:
             reason = None
-            overtime, same, far, stall = (self.arg(k, -1.0) for k in
-                                          ("overtime", "samedepth_for", "max_wpt_distance", "stalled_for"))
+            overtime, same, far, stall = self.abort_limits
             if 0 <= overtime < t - ctl.t0:
                 reason = "overtime"
             if t >= self.next_sample:
@@ -370,6 +377,7 @@ class LayeredControl:
         self.cycle_s = self.u["u_cycle_time"]
         self.t0 = t0
         self.lat0, self.lon0 = lat, lon                      # LMC origin: the mission's first position
+        self._local: dict[tuple[float, float], tuple[float, float]] = {}
         self.x_lmc = self.y_lmc = 0.0                        # dead-reckoned east, north (m)
         self.water_vx, self.water_vy = water_v
         self.initial_wpt = initial_wpt
@@ -394,13 +402,21 @@ class LayeredControl:
         self.depth_rate = 0.0
         self.alt_raw: list[float] = []
         self.behaviors = [CLASSES[b.name](b, self, i) for i, b in enumerate(mission.behaviors)]
+        self.state_keys = tuple(f"b_{b.index}_{b.name}_state" for b in self.behaviors)
         for b in self.behaviors:
             if cycle_start is not None:
                 b.t_ref = cycle_start
 
     # ---- navigation --------------------------------------------------------------------------
+    def local(self, wpt: tuple[float, float]) -> tuple[float, float]:
+        """(north, east) m of a waypoint about the LMC origin (computed once per waypoint)."""
+        ne = self._local.get(wpt)
+        if ne is None:
+            ne = self._local[wpt] = local_from_latlon(wpt[0], wpt[1], self.lat0, self.lon0)
+        return ne
+
     def distance_to(self, wpt: tuple[float, float]) -> float:
-        n, e = local_from_latlon(wpt[0], wpt[1], self.lat0, self.lon0)
+        n, e = self.local(wpt)
         return math.hypot(e - self.x_lmc, n - self.y_lmc)
 
     def position(self) -> tuple[float, float]:
@@ -458,7 +474,7 @@ class LayeredControl:
         """Course to the waypoint; with u_use_current_correction 1 to the point upstream of it by the current
         estimate times the time to get there at m_avg_speed (Slocum Operators Manual, current correction;
         glidersim LayeredControl.resolveWpt), recomputed every cycle."""
-        n, e = local_from_latlon(wpt[0], wpt[1], self.lat0, self.lon0)
+        n, e = self.local(wpt)
         dx, dy = e - self.x_lmc, n - self.y_lmc
         if self.u["u_use_current_correction"]:
             t_go = math.hypot(dx, dy) / max(self.avg, 0.1)
@@ -531,4 +547,4 @@ class LayeredControl:
 
     def states(self) -> dict[str, int]:
         """Every behaviour's state, keyed as the table logs it: b_<index>_<name>_state."""
-        return {f"b_{b.index}_{b.name}_state": b.state for b in self.behaviors}
+        return dict(zip(self.state_keys, [b.state for b in self.behaviors]))

@@ -6,15 +6,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from glider_sim import dynamics as dyn
 from glider_sim.config import Section
 from glider_sim.environment import NO_SEABED_M, Environment
-from glider_sim.frames import latlon_from_local
+from glider_sim.frames import R_EARTH, wrap_180
 from glider_sim.simulator import Simulator
 
 from .control import SURFACE_DEPTH_M, LayeredControl
 from .reader import Mission, deg_to_ddmm
 
+GLIDER_COLUMNS = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "m_battpos",
+                  "m_ballast_pumped", "m_fin", "m_altitude")       # the row's columns as the glider read them
 COLUMNS = ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "c_heading", "m_ballast_pumped",
            "c_ballast_pumped", "m_battpos", "c_battpos", "m_fin", "c_fin", "c_pitch", "m_lat", "m_lon",
            "m_gps_lat", "m_gps_lon", "m_water_vx", "m_water_vy", "m_altitude", "m_x_lmc", "m_y_lmc",
@@ -52,6 +56,13 @@ class Start:
     seabed_grid: tuple[list, list, list] | None = None   # (north_m, east_m, depth_m[n][e]) about the start;
                                                          # overrides water_depth_m
     actuators: dict = field(default_factory=dict)
+
+
+def ddmm_array(deg: np.ndarray) -> np.ndarray:
+    """reader.deg_to_ddmm on an array."""
+    a = np.abs(deg)
+    d = np.floor(a)
+    return np.copysign(100.0 * d + (a - d) * 60.0, deg)
 
 
 class Channel:
@@ -103,6 +114,7 @@ class SlocumRun:
         self.ctl = LayeredControl(mission, start.t0, start.lat, start.lon, start.water_v, start.initial_wpt,
                                   start.cycle_start, limits, start.avg_speed)
         self.rows: list[dict] = []
+        self._wpt, self._wpt_ddmm = None, (math.nan, math.nan)
 
     def glider_vars(self, reading: dict) -> dict:
         """The glider's view: sensor readings and reported actuator positions, under their dbd names."""
@@ -123,45 +135,71 @@ class SlocumRun:
         dt = ctl.cycle_s
         t_end = (hours + until_fix_hours) * 3600.0
         t_soft = hours * 3600.0
-        while sim.t < t_end - 1e-9 and ctl.done is None:
-            if sim.t >= t_soft - 1e-9 and (until_fix_hours <= 0 or self.surfaced_with_fix()):
-                break
-            g = self.glider_vars(sim.sample_sensors())
-            c = ctl.cycle(g)
-            if c.c_ballast_pumped is not None:
-                sim.command("pump", self.pump.to_engine(c.c_ballast_pumped))
-            if c.c_battpos is not None:
-                sim.command("battery", self.battpos.to_engine(c.c_battpos))
-            if c.c_fin is not None and "rudder" in sim.actuators:
-                sim.command("rudder", math.degrees(c.c_fin))
-            self.rows.append(self.row(g, c))
-            sim.step(min(dt, t_end - sim.t))
+        rudder = "rudder" in sim.actuators
+        first, true_ne = len(self.rows), []
+        try:
+            while sim.t < t_end - 1e-9 and ctl.done is None:
+                if sim.t >= t_soft - 1e-9 and (until_fix_hours <= 0 or self.surfaced_with_fix()):
+                    break
+                g = self.glider_vars(sim.sample_sensors())
+                c = ctl.cycle(g)
+                if c.c_ballast_pumped is not None:
+                    sim.command("pump", self.pump.to_engine(c.c_ballast_pumped))
+                if c.c_battpos is not None:
+                    sim.command("battery", self.battpos.to_engine(c.c_battpos))
+                if c.c_fin is not None and rudder:
+                    sim.command("rudder", math.degrees(c.c_fin))
+                self.rows.append(self.row(g, c))
+                true_ne.append((sim.x[0], sim.x[1]))
+                sim.step(min(dt, t_end - sim.t))
+        finally:
+            self.positions(self.rows[first:], true_ne)
         return self
 
     def row(self, g: dict, c) -> dict:
+        """One cycle's row; the positions in DDMM.mmm are added for all rows at once by `positions`."""
         ctl, sim = self.ctl, self.sim
-        lat, lon = ctl.position()
-        north, east = float(sim.x[0]), float(sim.x[1])                # the true position (not the glider's)
-        true_lat, true_lon = latlon_from_local(north, east, self.start.lat, self.start.lon)
+        north, east = sim.x[0], sim.x[1]                              # the true position (not the glider's)
         seabed = float(dyn.seabed_at(sim.sb_n, sim.sb_e, sim.sb_d, north, east))
-        ddmm = (lambda v: deg_to_ddmm(v) if v is not None else math.nan)      # noqa: E731
-        acts = self.sim.actuators
-        r = {k: g[k] for k in ("m_present_time", "m_depth", "m_pitch", "m_roll", "m_heading", "m_battpos",
-                               "m_ballast_pumped", "m_fin", "m_altitude")}
+        acts = sim.actuators
+        r = {k: g[k] for k in GLIDER_COLUMNS}
+        gps_lat, gps_lon = g["m_gps_lat"], g["m_gps_lon"]
+        if ctl.c_wpt is not self._wpt:                                # the waypoint in DDMM.mmm, once per leg
+            self._wpt = ctl.c_wpt
+            self._wpt_ddmm = tuple(map(deg_to_ddmm, ctl.c_wpt)) if ctl.c_wpt else (math.nan, math.nan)
         r.update({"c_heading": c.c_heading, "c_fin": c.c_fin, "c_pitch": c.c_pitch,
                   "c_battpos": self.battpos.to_dbd(acts["battery"].target),
                   "c_ballast_pumped": self.pump.to_dbd(acts["pump"].target),
-                  "m_lat": deg_to_ddmm(lat), "m_lon": deg_to_ddmm(lon),
-                  "m_gps_lat": ddmm(g["m_gps_lat"]), "m_gps_lon": ddmm(g["m_gps_lon"]),
+                  "m_gps_lat": deg_to_ddmm(gps_lat) if gps_lat is not None else math.nan,
+                  "m_gps_lon": deg_to_ddmm(gps_lon) if gps_lon is not None else math.nan,
                   "m_water_vx": ctl.water_vx, "m_water_vy": ctl.water_vy, "m_x_lmc": ctl.x_lmc,
                   "m_y_lmc": ctl.y_lmc, "m_speed": ctl.speed, "m_avg_speed": ctl.avg,
                   "m_dist_to_wpt": ctl.dist_to_wpt if math.isfinite(ctl.dist_to_wpt) else math.nan,
-                  "c_wpt_lat": ddmm(ctl.c_wpt[0]) if ctl.c_wpt else math.nan,
-                  "c_wpt_lon": ddmm(ctl.c_wpt[1]) if ctl.c_wpt else math.nan,
-                  "m_water_depth": seabed if seabed < NO_SEABED_M else math.nan,
-                  "x_true_lat": deg_to_ddmm(true_lat), "x_true_lon": deg_to_ddmm(true_lon)})
+                  "c_wpt_lat": self._wpt_ddmm[0], "c_wpt_lon": self._wpt_ddmm[1],
+                  "m_water_depth": seabed if seabed < NO_SEABED_M else math.nan})
         r.update(ctl.states())
         return r
+
+    def positions(self, rows: list[dict], true_ne: list[tuple[float, float]]) -> None:
+        """m_lat/m_lon (the dead reckoning m_x_lmc/m_y_lmc about the LMC origin) and x_true_lat/lon (the
+        engine's north, east about the start) in DDMM.mmm for `rows`, as arrays: the inverse equirectangular
+        projection of glider_sim.frames.latlon_from_local and reader.deg_to_ddmm, element by element."""
+        if not rows:
+            return
+        ctl, start = self.ctl, self.start
+        dr = np.array([(r["m_y_lmc"], r["m_x_lmc"]) for r in rows])
+        tru = np.array(true_ne[:len(rows)], dtype=float).reshape(-1, 2)
+        columns = {}
+        frames = ((("m_lat", "m_lon"), dr, (ctl.lat0, ctl.lon0)),
+                  (("x_true_lat", "x_true_lon"), tru, (start.lat, start.lon)))
+        for (lat_key, lon_key), ne, (lat0, lon0) in frames:
+            lat = lat0 + np.degrees(ne[:, 0] / R_EARTH)
+            lon = wrap_180(lon0 + np.degrees(ne[:, 1] / (R_EARTH * math.cos(math.radians(lat0)))))
+            columns[lat_key], columns[lon_key] = ddmm_array(lat), ddmm_array(lon)
+        values = {k: v.tolist() for k, v in columns.items()}
+        for i, r in enumerate(rows):
+            for k, v in values.items():
+                r[k] = v[i]
 
     @property
     def columns(self) -> tuple[str, ...]:
