@@ -16,7 +16,8 @@ ROOT = HERE.parent.parent
 SEGMENTS = [("222-02-154", "nsb3"), ("222-02-156", "nsb3"), ("218-00-034", "spiral")]
 MISSION = dict(SEGMENTS)
 # the segment the trim is estimated on -> the segments flown with it (never the same one)
-CALIBRATIONS = {"218-00-034": ("222-02-154", "222-02-156"), "222-02-154": ("222-02-156", "218-00-034")}
+CALIBRATIONS = {"218-00-034": ("222-02-154", "222-02-156"), "222-02-154": ("222-02-156", "218-00-034"),
+                "222-02-156": ("222-02-154",)}
 # the held-out hindcast drawn for the README: both flights, real and simulated, in one PNG
 README_PLOT = ("222-02-156", "222-02-154")      # (segment, trim from)
 
