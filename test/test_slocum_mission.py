@@ -142,6 +142,20 @@ def test_replay_of_comet_156_against_the_real_file(tmp_path):
     assert mine["turns"] == sim["turns"]
 
 
+def held_out_replay(tmp_path, segment: str, trim_from: str) -> dict:
+    """comparison.json of the nsb3 hindcast of `segment` flown with the trim estimated on `trim_from`."""
+    out = tmp_path / segment
+    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
+                           str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
+                           str(COMET / "dbd" / f"comet-2019-{segment}.[de]bd"), "--trim-from",
+                           str(COMET / "dbd" / f"comet-2019-{trim_from}.[de]bd"), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    res = json.loads((out / "comparison.json").read_text())
+    assert res["trim_from"].endswith(f"{trim_from}.[de]bd")
+    return res
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not COMET.is_dir(), reason="comet 2019 data not present")
 def test_held_out_replay_of_156_with_the_trim_of_034(tmp_path):
@@ -149,22 +163,30 @@ def test_held_out_replay_of_156_with_the_trim_of_034(tmp_path):
     (`--trim-from`), so nothing is fitted on the file it is compared with. Checked against the issue's
     targets that this replay meets: inflection depths within 2 m, dive half cycles and time underwater
     within 5 %, surfacing error at most 10 % of the distance made good."""
-    out = tmp_path / "156"
-    proc = subprocess.run([sys.executable, "-m", "glider_sim.cli", "mission", "--slocum",
-                           str(COMET / "nsb3" / "missions" / "nsb3.mi"), "--replay",
-                           str(COMET / "dbd" / "comet-2019-222-02-156.[de]bd"), "--trim-from",
-                           str(COMET / "dbd" / "comet-2019-218-00-034.[de]bd"), "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    res = json.loads((out / "comparison.json").read_text())
+    res = held_out_replay(tmp_path, "222-02-156", "218-00-034")
     real, sim = res["real"], res["sim"]
-    assert res["trim_from"].endswith("218-00-034.[de]bd")
     # the trim of 034 is written into the vehicle: its drag is not the shipped vehicle's
     assert res["trim"]["K_D0"] != pytest.approx(FlightParams.of(load_vehicle(G2)).K_D0, rel=0.01)
     assert abs(sim["bottom_m"] - real["bottom_m"]) < 2.0
     assert abs(sim["top_m"] - real["top_m"]) < 2.0
     assert abs(sim["dive_s"] / real["dive_s"] - 1) < 0.05
     assert abs(sim["underwater_s"] / real["underwater_s"] - 1) < 0.05
+    assert res["surfacing_error_fraction"] <= 0.10
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not COMET.is_dir(), reason="comet 2019 data not present")
+def test_held_out_replay_of_156_with_the_trim_of_154_meets_every_target(tmp_path):
+    """The hindcast of nsb3 on 222-02-156 flown with the trim estimated on the segment before it of the same
+    mission, 222-02-154: all of the issue's targets, turns within 2, inflection depths within 2 m, both
+    half cycles and the time underwater within 5 %, surfacing error at most 10 % of the distance made good."""
+    res = held_out_replay(tmp_path, "222-02-156", "222-02-154")
+    real, sim = res["real"], res["sim"]
+    assert abs(sim["turns"] - real["turns"]) <= 2
+    assert abs(sim["bottom_m"] - real["bottom_m"]) < 2.0
+    assert abs(sim["top_m"] - real["top_m"]) < 2.0
+    for key in ("dive_s", "climb_s", "underwater_s"):
+        assert abs(sim[key] / real[key] - 1) < 0.05, key
     assert res["surfacing_error_fraction"] <= 0.10
 
 
