@@ -43,6 +43,10 @@ DATA_NFEV = 12            # ... with at most this many evaluations (one paramete
 SCREEN_Z = 0.5 * CONFLICT_Z   # the linear screen's distance beyond which the conflict is fitted exactly
 WIDEN_MAX = 100.0         # a rejected prior is widened at most this much
 TRIM = ("neutral_volume_m3", "battery_neutral_position_m", "cg_y_mm")   # set per deployment, not per class
+# ... and what a deployment's steady glides measure besides: the pitch-moment slope K_M, from the
+# pump-to-pitch gain T1 of the pitch fit (flight_model.pitch_gain_moment). Each is tested against its prior
+# before the MAP fit and, where the MAP fit cannot identify it, held at the deployment's value.
+DEPLOYMENT = TRIM + ("K_M",)
 
 
 def parse_calibrate(text: str | None) -> tuple:
@@ -283,7 +287,8 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     value}, the start point; see start_point), with prior–data conflict checks (data_estimate; a prior the
     data reject, distance > CONFLICT_Z, is widened by widened_sd and its parameter always fitted):
     1. the TRIM parameters, each given the others at the start (the trim is what a new deployment changes,
-       and a tight trim prior would otherwise make the other parameters absorb its error); a trim value
+       and a tight trim prior would otherwise make the other parameters absorb its error), and K_M where
+       the deployment's pitch fit gives it (DEPLOYMENT); a DEPLOYMENT value
        given with its standard error in `trim_sd` (a trim estimate of the data) is tested as it is
        (given_estimate), without a fit of its own;
     2. the MAP fit;
@@ -299,13 +304,14 @@ def calibrate(ev: Evaluator, names: tuple, floors: dict, show_progress: bool = F
     todo, held_unmeasured = candidates(vehicle, ctx.m, names)
     class_priors = {n: vehicle.priors[n] for n in todo + list(held_unmeasured)}
     start = start_point(vehicle, ctx.m, todo, class_priors, trim)
-    hold_at = {n: v for n, v in (trim or {}).items() if n in todo and n in TRIM}   # others: a start only
+    hold_at = {n: v for n, v in (trim or {}).items() if n in todo and n in DEPLOYMENT}   # others: a start
     search = Search(ev, floors)
     priors, rejected = dict(class_priors), {}
     at_start = {**{n: class_priors[n].value for n in todo}, **start}
     sds = {n: float(v) for n, v in (trim_sd or {}).items() if n in start}
     first = {n: given_estimate(priors[n], start[n], sds[n]) if n in sds
-             else data_estimate(ev, search, n, at_start, priors[n]) for n in todo if n in TRIM}
+             else data_estimate(ev, search, n, at_start, priors[n]) for n in todo
+             if n in TRIM or (n in DEPLOYMENT and n in sds)}
     start = {**start, **{n: first[n]["value"] for n in _reject(first, priors, rejected)}}
     r = _map_fit(ev, search, todo, priors, start, hold_at, set(rejected), show_progress)
     at_map = {**{n: priors[n].value for n in todo}, **r["held_at"], **r["fit"].values(r["z"])}

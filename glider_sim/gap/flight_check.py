@@ -20,12 +20,15 @@ import math
 import numpy as np
 
 from . import hindcast as hc
+from .search import RESOLUTION
 
 FLY_FACTOR = 3.0          # a depth-rate misfit beyond 3 noise levels is not noise
 PITCH_FACTOR = 8.0        # a pitch misfit beyond 8 gap floors: the model does not fly (see above)
 W_RESOLUTION = 0.01       # m/s: vertical water velocity a flight model cannot know (internal waves, eddies),
 #                           of order 1 cm/s RMS in glider records (Merckelbach et al. 2010, §4)
 RATE_SPAN_S = 20.0        # the measured depth rate: centred slope over this span (as glidertrim's)
+PITCH_SMOOTH_DEGREE = 2   # a steady leg's pitch follows at most a quadratic in time (see pitch_noise_floor)
+PITCH_MIN_ROWS = 8        # unbroken runs shorter than this give no estimate of the pitch about its fit
 
 
 def measured_depth_rate(t: np.ndarray, depth: np.ndarray, span_s: float = RATE_SPAN_S) -> np.ndarray:
@@ -55,6 +58,48 @@ def flight_rows(ctx: hc.Context, run: hc.Run) -> tuple[np.ndarray, np.ndarray]:
     return rows[keep], runs[keep]
 
 
+def pitch_noise_floor(ctx: hc.Context, res: hc.Residuals, resolution_deg: float) -> dict:
+    """The pitch a flight model driven by the logged actuators cannot reproduce, over the rows the pitch
+    RMSE is taken on (res.rows['pitch']: settled rows below the surface zone, so the surface and the
+    inflection transients are out of both). On those rows the actuators are still, so the modelled pitch
+    changes only through slow terms (compressibility, density, the speed's drift with depth): the
+    steady-glide pitch of Graver 2005 §3.3 (eq. 3.25) is a smooth function of them. Over each unbroken run
+    of compared rows of one window the measured pitch is fitted by a polynomial of PITCH_SMOOTH_DEGREE in
+    time (numpy.polynomial); what is left (waves, turbulence, internal-wave heave, the sensor's noise) is
+    the unmodelled high-frequency part, its RMS pooled over the runs with their fit's degrees of freedom
+    taken off. The floor is that RMS and the hindcast's own resolution (glider_sim.gap.search.RESOLUTION,
+    the 6-DOF's pitch error on clean synthetic data) in quadrature: {floor_deg, high_frequency_deg,
+    resolution_deg, rows}."""
+    if "pitch" not in res.values:
+        return {"floor_deg": math.nan, "high_frequency_deg": math.nan, "resolution_deg": resolution_deg,
+                "rows": 0}
+    rows, win = res.rows["pitch"], res.window["pitch"]
+    pitch, t = ctx.m.col("pitch_deg")[rows], ctx.m.t[rows]
+    breaks = np.flatnonzero((np.diff(rows) != 1) | (np.diff(win) != 0)) + 1
+    ss, dof, used = 0.0, 0, 0
+    for r in np.split(np.arange(len(rows)), breaks):
+        if len(r) < PITCH_MIN_ROWS:
+            continue
+        tt = t[r] - t[r].mean()
+        fit = np.polynomial.Polynomial.fit(tt, pitch[r], PITCH_SMOOTH_DEGREE)
+        ss += float(np.sum((pitch[r] - fit(tt)) ** 2))
+        dof += len(r) - PITCH_SMOOTH_DEGREE - 1
+        used += len(r)
+    hf = math.sqrt(ss / dof) if dof > 0 else math.nan
+    return {"floor_deg": math.hypot(hf, resolution_deg) if dof > 0 else math.nan, "high_frequency_deg": hf,
+            "resolution_deg": resolution_deg, "rows": used}
+
+
+def pitch_means(run: hc.Run, res: hc.Residuals) -> dict:
+    """Mean pitch misfit (model − measured, °) on the dive and on the climb windows: a pitch offset that
+    changes sign with the phase is a battery-to-pitch gain or a per-phase moment the model lacks, one of
+    the same sign on both a pitch offset."""
+    if "pitch" not in res.values:
+        return {"dive": None, "climb": None}
+    phase = np.asarray(run.windows.phase)[res.window["pitch"]]
+    return {p: _mean(res.values["pitch"][phase == p]) for p in ("dive", "climb")}
+
+
 def _rms(v: np.ndarray) -> float:
     v = v[np.isfinite(v)]
     return float(np.sqrt(np.mean(v ** 2))) if len(v) else math.nan
@@ -65,10 +110,13 @@ def _mean(v: np.ndarray) -> float | None:
     return float(np.mean(v)) if len(v) else None
 
 
-def check(ctx: hc.Context, run: hc.Run, pitch_rmse: float | None, gap_floor: dict) -> dict:
-    """The flight check of a full run (see the module docstring): {flies, the misfits, what they are allowed,
-    the modelled and measured speed, and the vertical water velocity's mean on dives and climbs}."""
+def check(ctx: hc.Context, run: hc.Run, res: hc.Residuals, gap_floor: dict) -> dict:
+    """The flight check of a full run and its residuals (see the module docstring): {flies, the misfits,
+    what they are allowed, the modelled and measured speed, the vertical water velocity's mean on dives and
+    climbs, and the pitch against its noise floor (pitch_noise_floor) with its mean misfit on dives and
+    climbs (model − measured)}."""
     m = ctx.m
+    pitch_rmse = res.rmse().get("pitch")
     rows, runs = flight_rows(ctx, run)
     w_meas = measured_depth_rate(m.t, m.col("depth_m"))
     w_model = run.out[runs, hc.O_ZDOT] if len(runs) else np.zeros(0)
@@ -87,6 +135,11 @@ def check(ctx: hc.Context, run: hc.Run, pitch_rmse: float | None, gap_floor: dic
            "speed_measured_mps": float(np.nanmean(sp_meas)) if np.isfinite(sp_meas).any() else None,
            "w_water_mean_dive_mps": _mean(w_water[diving]), "w_water_mean_climb_mps": _mean(w_water[~diving]),
            "rows": int(np.isfinite(w_water).sum())}
+    pf = pitch_noise_floor(ctx, res, RESOLUTION["pitch"])
+    out.update({"pitch_noise_floor_deg": pf["floor_deg"],
+                "pitch_high_frequency_deg": pf["high_frequency_deg"],
+                "pitch_within_floor": bool(pitch_rmse is not None and pitch_rmse <= pf["floor_deg"])})
+    out.update({f"pitch_mean_{p}_deg": v for p, v in pitch_means(run, res).items()})
     miss_w = not (w_rmse <= w_allowed)                  # NaN (nothing flown) is a miss
     miss_p = pitch_rmse is not None and m.has("pitch_deg") and not (pitch_rmse <= pitch_allowed)
     out["flies"] = not (miss_w or miss_p)

@@ -318,6 +318,44 @@ def static_pitch_per_battery(vehicle: Vehicle) -> float:
     return -vehicle.battery.mass_kg / fm_z
 
 
+PITCH_GAIN_DEPTH_M = 20.0   # the 6-DOF steady glides of pitch_gain_moment are solved here (T1 ~ depth-free)
+K_M_RANGE = (-400.0, 100.0)  # kg/rad: the root search's bracket (the G2's class value is about -70)
+
+
+def pitch_gain_moment(vehicle: Vehicle, T1: float, T1_sd: float, pump_cc: float, density: float) -> tuple:
+    """The pitch-moment slope K_M whose 6-DOF steady glides reproduce a deployment's pump-to-pitch gain T1
+    (glidertrim's tan θ = T1·V_b + T2·b_p + T3), and its standard error from T1's. The static moment
+    balance of a steady glide, tan θ = [ρ x_p ΔV + (K_M + m_f3 − m_f1) α U²/g − fm_x] / fm_z (Zhou 2012
+    Eq. 2.39 with the hydrodynamic pitch moment of Eq. 2.33), makes T1 the pump arm's moment plus the
+    hydrodynamic moment's change with the angle of attack the pumped volume sets: with the pump arm and the
+    masses fixed by the vehicle file, K_M is what T1 measures (the slope between ±pump_cc, as
+    docs/slocum_g2/scripts/derive_vehicle.py derives the class value; scipy.optimize.brentq). Raises
+    ConfigError naming the pitch fit when no K_M in K_M_RANGE reproduces T1."""
+    from scipy.optimize import brentq
+
+    from ..effects import resolve_effects
+    from ..steady import solve_steady
+    from ..vehicle import HYDRO_INDEX
+    P = resolve_effects(vehicle).params.copy()
+
+    def gain(k_m: float) -> float:
+        P[HYDRO_INDEX["K_M"]] = k_m
+        up, dn = (solve_steady(vehicle, s * pump_cc, 0.0, density=density, depth_m=PITCH_GAIN_DEPTH_M,
+                               params=P) for s in (1.0, -1.0))
+        return (math.tan(math.radians(up.pitch_deg)) - math.tan(math.radians(dn.pitch_deg))) / (
+            2e-6 * pump_cc)
+    lo, hi = K_M_RANGE
+    try:
+        k_m = brentq(lambda k: gain(k) - T1, lo, hi, xtol=0.05)
+    except (ValueError, RuntimeError) as exc:
+        raise ConfigError(vehicle.source, "pitch_fit.T1",
+                          f"no K_M in {K_M_RANGE} kg/rad reproduces T1 = {T1:.0f} /m³ in the steady glide "
+                          f"({exc})") from exc
+    step = 2.0
+    slope = (gain(k_m + step) - gain(k_m - step)) / (2 * step)          # dT1/dK_M
+    return float(k_m), float(abs(T1_sd / slope)) if slope else math.inf
+
+
 def level_battery_x(vehicle: Vehicle) -> float:
     """Battery x (body frame, m) that puts the CG under the CB with the other masses as they are."""
     others = [vehicle.hull, *vehicle.fixed] + ([vehicle.roll_mass] if vehicle.roll_mass else [])

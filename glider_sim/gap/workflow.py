@@ -19,7 +19,7 @@ from . import hindcast as hc
 from .calibrate import calibrate, parse_calibrate
 from .cost import verdict_note
 from .data import Measured, load_measured
-from .flight_model import estimate_trim
+from .flight_model import estimate_trim, pitch_gain_moment
 from .locate import locate, residual_shape
 from .search import (
     AMBIGUITY_COS,
@@ -89,7 +89,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     floors = noise_floor(ctx, res_cal, ev.basis)
     # a calibrated model that does not fly gets no effect named on top (flight_check); an uncalibrated one
     # is searched (the library's trim effects are its calibration) and judged with what was named
-    flight = flight_check.check(ctx, run_cal, res_cal.rmse().get("pitch"), with_spread(floors, spread_before))
+    flight = flight_check.check(ctx, run_cal, res_cal, with_spread(floors, spread_before))
     search = Search(ev, floors, show_progress)
     obs = observable(ctx, ev)
     obs.update(covered(vehicle, calibration))
@@ -102,7 +102,7 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     # the log admits (the search itself judges against the noise floor alone)
     spread_after = input_history_spread(ev, found.effects)
     if found.effects:
-        flight = flight_check.check(ctx, run_after, after.get("pitch"), with_spread(floors, spread_after))
+        flight = flight_check.check(ctx, run_after, res_after, with_spread(floors, spread_after))
     floor_b, floor_a = with_spread(floors, spread_before), with_spread(floors, spread_after)
     gap_b, gap_a = gap_size(before, floor_b), gap_size(after, floor_a)
     remaining = search.gap_channels(res_after, floor_a)
@@ -146,8 +146,10 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
 def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
     """The deployment's trim as a pilot finds it from the first dives: flight_model.estimate_trim on the
     steady dive and climb rows of the record's first TRIM_HOURS (the whole record if those hold too few).
-    Returns its values and standard errors, the values the calibration starts from (`start`: the ones
-    with a prior in the vehicle file, so calibratable here), the pitch fit and the rows and dives used;
+    Returns its values and standard errors (with K_M, the pitch-moment slope that reproduces the pitch
+    fit's pump-to-pitch gain T1 in the 6-DOF steady glide, flight_model.pitch_gain_moment), the values the
+    calibration starts from (`start`: the ones with a prior in the vehicle file, so calibratable here), the
+    pitch fit and the rows and dives used;
     None if the record has no steady dives and climbs at all."""
     first = m.t <= m.t[0] + 3600.0 * TRIM_HOURS
     for rows in (first, None):
@@ -164,10 +166,18 @@ def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
         leg = np.cumsum(np.diff(phase.astype(int), prepend=0) == 1)
         legs[p] = len(np.unique(leg[t.pitch_rows & phase]))
     used = m.t[t.pitch_rows]
+    values, stderr = dict(t.values), dict(t.stderr)
+    if "K_M" in vehicle.priors:          # the pump-to-pitch gain T1 measures the pitch-moment slope
+        pump = float(np.nanmedian(np.abs(m.col("pump_cc")[t.pitch_rows])))
+        try:
+            values["K_M"], stderr["K_M"] = pitch_gain_moment(vehicle, t.pitch_fit["T1"],
+                                                             t.pitch_stderr["T1"], pump, t.density_kgm3)
+        except ConfigError:
+            pass                         # no K_M reproduces T1: the calibration starts K_M at its prior
     def floats(d):
         return {k: float(v) for k, v in d.items()}
-    return {"values": floats(t.values), "stderr": floats(t.stderr),
-            "start": [n for n in t.values if n in vehicle.priors],
+    return {"values": floats(values), "stderr": floats(stderr),
+            "start": [n for n in values if n in vehicle.priors],
             "pitch_fit": floats(t.pitch_fit), "pitch_stderr": floats(t.pitch_stderr),
             "t2_fitted": bool(t.t2_fitted), "rows": int(t.pitch_rows.sum()),
             "dives": legs["dive"], "climbs": legs["climb"], "hours": float((used[-1] - m.t[0]) / 3600.0),
