@@ -215,3 +215,53 @@ def test_a_reballast_through_the_workflow_starts_from_the_trim_of_the_first_dive
     assert out["calibration"]["trim_estimate"]["rows"] == e["rows"]
     dep = yaml.safe_load((tmp_path / "o" / "vehicle_updated.yaml").read_text())["deployment"]
     assert dep["trim_estimate"]["values"] == pytest.approx(e["values"])
+
+
+def test_the_pitch_noise_floor_is_the_pitch_about_its_own_smooth_fit():
+    """Synthetic steady runs: a slow quadratic drift per run (what a model driven by still actuators can
+    follow) plus white noise of 0.5°: the floor's high-frequency part is the noise (not the drift), the
+    floor adds the hindcast resolution in quadrature, and a run shorter than PITCH_MIN_ROWS is left out."""
+    from types import SimpleNamespace
+
+    from glider_sim.gap.flight_check import PITCH_MIN_ROWS, pitch_noise_floor
+    from glider_sim.gap.hindcast import Residuals
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 4000.0, 4.0)
+    pitch = 25.0 * np.sign(np.sin(2 * np.pi * t / 1000.0)) + 1e-5 * (t % 500.0 - 250.0) ** 2
+    pitch = pitch + rng.normal(0.0, 0.5, len(t))
+    pitch[:3] += 40.0                                            # a short run, to be left out
+    cols = {"pitch_deg": pitch}
+    ctx = SimpleNamespace(m=SimpleNamespace(t=t, col=cols.__getitem__))
+    # the legs are 125 rows long; runs inside them, and a window break inside an unbroken row run
+    rows = np.concatenate([np.arange(0, 3), np.arange(10, 120), np.arange(130, 245), np.arange(380, 495)])
+    win = np.concatenate([np.zeros(3, int), np.ones(110, int), np.full(115, 2), np.full(115, 3)])
+    win[3 + 110 + 115 + 60:] = 4
+    res = Residuals(values={"pitch": np.zeros(len(rows))}, rows={"pitch": rows}, window={"pitch": win})
+    f = pitch_noise_floor(ctx, res, 0.12)
+    assert 3 < PITCH_MIN_ROWS and f["rows"] == len(rows) - 3
+    assert f["high_frequency_deg"] == pytest.approx(0.5, rel=0.08)
+    assert f["floor_deg"] == pytest.approx(math.hypot(f["high_frequency_deg"], 0.12))
+    assert pitch_noise_floor(ctx, Residuals(), 0.12)["rows"] == 0
+
+
+AMADEUS = SLOCUM / "amadeus-2014-204-05-000.dbd"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not AMADEUS.exists(), reason="shared amadeus 2014 data not present")
+def test_a_held_out_deployment_flies_within_its_pitch_noise_floor_and_unbiased():
+    """amadeus 2014 (a different glider and year from the comet files the G2 was derived from, and not one
+    the flight check's thresholds were chosen on), `--calibrate auto` from the class priors: K_M starts
+    from the deployment's pump-to-pitch gain and is not left at the class value, the calibrated 6-DOF
+    reproduces the pitch within the data's pitch noise floor (flight_check.pitch_noise_floor), and the
+    vertical water velocity is unbiased within 0.5 cm/s on dives and on climbs (issue 22's done-when)."""
+    v = load_vehicle(G2)
+    r = run_gap(load_measured(AMADEUS, v, SLOCUM / "cac"), v, "auto")
+    cal = r["calibration"]
+    k_m = cal["trim_estimate"]["values"]["K_M"]
+    assert cal["start"]["K_M"] == k_m and abs(k_m - v.hydro["K_M"]) > 10.0
+    assert cal["values"]["K_M"] != v.hydro["K_M"]
+    f = r["flight"]
+    assert r["flies"] is True
+    assert f["pitch_within_floor"] and f["pitch_rmse_deg"] <= f["pitch_noise_floor_deg"], f
+    assert abs(f["w_water_mean_dive_mps"]) < 0.005 and abs(f["w_water_mean_climb_mps"]) < 0.005, f

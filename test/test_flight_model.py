@@ -228,3 +228,24 @@ def test_gap_report_summary_names_the_flight_model(amadeus):
     assert s["w_water_rms_mps"] == pytest.approx(st["all"]["rms_mps"])
     assert s["w_water_mean_dive_mps"] == pytest.approx(st["dive"]["mean_mps"])
     assert 0.005 < s["w_water_rms_mps"] < 0.05
+
+
+def test_pitch_gain_moment_gives_the_class_k_m_and_reproduces_t1():
+    """The K_M that reproduces a pump-to-pitch gain T1 in the 6-DOF steady glide: at the T1 the G2's K_M
+    was derived from (docs/slocum_g2/scripts/derive_vehicle.py) it is the file's K_M, a smaller T1 (a
+    weaker pitch gain) needs a less negative K_M, and the steady glides at the K_M found give T1 back."""
+    from glider_sim.effects import resolve_effects
+    from glider_sim.steady import solve_steady
+    from glider_sim.vehicle import HYDRO_INDEX
+    k_class, sd = fm.pitch_gain_moment(G2, 2013.0, 8.0, 230.0, 1024.0)
+    assert k_class == pytest.approx(G2.hydro["K_M"], abs=0.5)
+    assert 0.0 < sd < 5.0
+    k_weak, _ = fm.pitch_gain_moment(G2, 1600.0, 8.0, 230.0, 1024.0)
+    assert k_weak > k_class + 30.0
+    P = resolve_effects(G2).params.copy()
+    P[HYDRO_INDEX["K_M"]] = k_weak
+    up, dn = (solve_steady(G2, s * 230.0, 0.0, density=1024.0, depth_m=20.0, params=P) for s in (1, -1))
+    t1 = (math.tan(math.radians(up.pitch_deg)) - math.tan(math.radians(dn.pitch_deg))) / 460e-6
+    assert t1 == pytest.approx(1600.0, rel=2e-3)
+    with pytest.raises(ConfigError, match="pitch_fit.T1"):
+        fm.pitch_gain_moment(G2, 1e5, 8.0, 230.0, 1024.0)

@@ -322,21 +322,26 @@ PITCH_GAIN_DEPTH_M = 20.0   # the 6-DOF steady glides of pitch_gain_moment are s
 K_M_RANGE = (-400.0, 100.0)  # kg/rad: the root search's bracket (the G2's class value is about -70)
 
 
-def pitch_gain_moment(vehicle: Vehicle, T1: float, T1_sd: float, pump_cc: float, density: float) -> tuple:
+def pitch_gain_moment(vehicle: Vehicle, T1: float, T1_sd: float, pump_cc: float, density: float,
+                      neutral_volume_m3: float | None = None) -> tuple:
     """The pitch-moment slope K_M whose 6-DOF steady glides reproduce a deployment's pump-to-pitch gain T1
     (glidertrim's tan θ = T1·V_b + T2·b_p + T3), and its standard error from T1's. The static moment
     balance of a steady glide, tan θ = [ρ x_p ΔV + (K_M + m_f3 − m_f1) α U²/g − fm_x] / fm_z (Zhou 2012
     Eq. 2.39 with the hydrodynamic pitch moment of Eq. 2.33), makes T1 the pump arm's moment plus the
     hydrodynamic moment's change with the angle of attack the pumped volume sets: with the pump arm and the
     masses fixed by the vehicle file, K_M is what T1 measures (the slope between ±pump_cc, as
-    docs/slocum_g2/scripts/derive_vehicle.py derives the class value; scipy.optimize.brentq). Raises
+    docs/slocum_g2/scripts/derive_vehicle.py derives the class value; scipy.optimize.brentq), solved at
+    the deployment's ballast `neutral_volume_m3` (default: the vehicle's) in its water `density`. Raises
     ConfigError naming the pitch fit when no K_M in K_M_RANGE reproduces T1."""
     from scipy.optimize import brentq
 
+    from ..dynamics import Param
     from ..effects import resolve_effects
     from ..steady import solve_steady
     from ..vehicle import HYDRO_INDEX
     P = resolve_effects(vehicle).params.copy()
+    if neutral_volume_m3 is not None:
+        P[Param.V0] = neutral_volume_m3
 
     def gain(k_m: float) -> float:
         P[HYDRO_INDEX["K_M"]] = k_m

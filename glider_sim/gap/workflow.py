@@ -171,7 +171,8 @@ def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
         pump = float(np.nanmedian(np.abs(m.col("pump_cc")[t.pitch_rows])))
         try:
             values["K_M"], stderr["K_M"] = pitch_gain_moment(vehicle, t.pitch_fit["T1"],
-                                                             t.pitch_stderr["T1"], pump, t.density_kgm3)
+                                                             t.pitch_stderr["T1"], pump, t.density_kgm3,
+                                                             t.values["neutral_volume_m3"])
         except ConfigError:
             pass                         # no K_M reproduces T1: the calibration starts K_M at its prior
     def floats(d):
