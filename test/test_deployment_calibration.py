@@ -265,3 +265,13 @@ def test_a_held_out_deployment_flies_within_its_pitch_noise_floor_and_unbiased()
     assert r["flies"] is True
     assert f["pitch_within_floor"] and f["pitch_rmse_deg"] <= f["pitch_noise_floor_deg"], f
     assert abs(f["w_water_mean_dive_mps"]) < 0.005 and abs(f["w_water_mean_climb_mps"]) < 0.005, f
+
+
+def test_the_report_gives_the_pitch_against_its_noise_floor():
+    """The report's flight section says whether the pitch is within its noise floor, and is silent where
+    no floor was found (a record without pitch)."""
+    f = {"pitch_rmse_deg": 1.2, "pitch_noise_floor_deg": 0.6, "pitch_within_floor": False,
+         "pitch_mean_dive_deg": 0.5, "pitch_mean_climb_deg": None}
+    line, = report.pitch_floor_line(f)
+    assert "0.6 °" in line and "**not within**" in line and "0.5 ° / –" in line
+    assert report.pitch_floor_line({**f, "pitch_noise_floor_deg": math.nan}) == []

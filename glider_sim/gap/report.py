@@ -217,10 +217,23 @@ def flight_lines(f: dict | None) -> list[str]:
             f"pitch RMSE {_fmt(f['pitch_rmse_deg'], '°')} "
             f"(allowed {_fmt(f['pitch_allowed_deg'], '°')}), over {f['rows']} steady rows of the calibrated "
             "6-DOF hindcast",
+            *pitch_floor_line(f),
             f"- modelled speed through water {_fmt(f['speed_model_mps'], 'm/s')} (mean)"
             + (f", measured {_fmt(f['speed_measured_mps'], 'm/s')}" if f["speed_measured_mps"] is not None
                else ""),
             "- mean vertical water velocity (measured − modelled depth rate, + up): " + ", ".join(w), ""]
+
+
+def pitch_floor_line(f: dict) -> list[str]:
+    """The pitch against the data's own noise floor (flight_check.pitch_noise_floor), where it was found."""
+    floor = f.get("pitch_noise_floor_deg")
+    if floor is None or not math.isfinite(floor) or f.get("pitch_rmse_deg") is None:
+        return []
+    means = [f.get("pitch_mean_dive_deg"), f.get("pitch_mean_climb_deg")]
+    return [f"- pitch RMSE {_fmt(f['pitch_rmse_deg'], '°')} against the pitch noise floor {_fmt(floor, '°')} "
+            "(the measured pitch about its own smooth fit per steady run, and the hindcast resolution): "
+            f"{'within' if f.get('pitch_within_floor') else '**not within**'}; mean misfit on dives / climbs "
+            + " / ".join("–" if v is None else _fmt(v, "°") for v in means)]
 
 
 def rejected_lines(cal: dict) -> list[str]:
