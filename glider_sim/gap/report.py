@@ -256,7 +256,8 @@ def trim_estimate_line(cal: dict) -> list[str]:
         return []
     where = "the whole record" if e["whole_record"] else f"the first {e['hours']:.2f} h"
     return [f"trim estimated on {where} ({e['rows']} steady rows, {e['dives']} dives, {e['climbs']} climbs; "
-            "the pitch fit and vertical-velocity balance of flight_model.estimate_trim): "
+            "the pitch fit and vertical-velocity balance of flight_model.estimate_trim, K_M from the "
+            "pitch fit's T1 by flight_model.pitch_gain_moment): "
             + ", ".join(f"{n} {v:.6g} ± {e['stderr'][n]:.2g}" for n, v in e["values"].items())
             + "; the calibration starts from " + ", ".join(e["start"])]
 
