@@ -16,10 +16,10 @@ from ..priors import CALIBRATABLE, keep_class_priors, write_calibration
 from ..vehicle import Vehicle
 from . import flight_check
 from . import hindcast as hc
-from .calibrate import calibrate, parse_calibrate
+from .calibrate import CONFLICT_Z, calibrate, parse_calibrate
 from .cost import verdict_note
 from .data import Measured, load_measured
-from .flight_model import estimate_trim, pitch_gain_moment
+from .flight_model import estimate_trim, pitch_gain_moment, static_pitch_per_battery
 from .locate import locate, residual_shape
 from .search import (
     AMBIGUITY_COS,
@@ -143,11 +143,22 @@ def run_gap(measured: str | Path | Measured, vehicle: Vehicle, calibrate_names: 
     }
 
 
+def masses_agree(t, vehicle: Vehicle) -> bool:
+    """False where the pitch fit's battery gain T2 rejects the vehicle's static one, −m_battery/Σ m z
+    (beyond CONFLICT_Z standard errors): the masses, and so the righting moment that pitch_gain_moment
+    takes from the vehicle file, are not this glider's, and a K_M fitted to T1 would stand in for their
+    error. Where the battery does not move (T2 not fitted) there is nothing to test them on."""
+    if not t.t2_fitted:
+        return True
+    return abs(t.pitch_fit["T2"] - static_pitch_per_battery(vehicle)) <= CONFLICT_Z * t.pitch_stderr["T2"]
+
+
 def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
     """The deployment's trim as a pilot finds it from the first dives: flight_model.estimate_trim on the
     steady dive and climb rows of the record's first TRIM_HOURS (the whole record if those hold too few).
     Returns its values and standard errors (with K_M, the pitch-moment slope that reproduces the pitch
-    fit's pump-to-pitch gain T1 in the 6-DOF steady glide, flight_model.pitch_gain_moment), the values the
+    fit's pump-to-pitch gain T1 in the 6-DOF steady glide, flight_model.pitch_gain_moment, where the
+    vehicle's masses agree with the pitch fit's battery gain: masses_agree), the values the
     calibration starts from (`start`: the ones with a prior in the vehicle file, so calibratable here), the
     pitch fit and the rows and dives used;
     None if the record has no steady dives and climbs at all."""
@@ -167,7 +178,7 @@ def pilot_trim(m: Measured, vehicle: Vehicle, seg) -> dict | None:
         legs[p] = len(np.unique(leg[t.pitch_rows & phase]))
     used = m.t[t.pitch_rows]
     values, stderr = dict(t.values), dict(t.stderr)
-    if "K_M" in vehicle.priors:          # the pump-to-pitch gain T1 measures the pitch-moment slope
+    if "K_M" in vehicle.priors and masses_agree(t, vehicle):   # T1 measures the pitch-moment slope
         pump = float(np.nanmedian(np.abs(m.col("pump_cc")[t.pitch_rows])))
         try:
             values["K_M"], stderr["K_M"] = pitch_gain_moment(vehicle, t.pitch_fit["T1"],
