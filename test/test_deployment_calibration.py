@@ -275,3 +275,18 @@ def test_the_report_gives_the_pitch_against_its_noise_floor():
     line, = report.pitch_floor_line(f)
     assert "0.6 °" in line and "**not within**" in line and "0.5 ° / –" in line
     assert report.pitch_floor_line({**f, "pitch_noise_floor_deg": math.nan}) == []
+
+
+def test_k_m_from_the_pitch_gain_needs_the_vehicles_masses_to_agree_with_the_battery_gain():
+    """masses_agree: a fitted battery gain T2 within CONFLICT_Z standard errors of the vehicle's static one
+    (the G2's −24.45 /m) lets the pitch gain set K_M; one beyond does not; an unfitted T2 tests nothing."""
+    from types import SimpleNamespace
+
+    from glider_sim.gap.workflow import masses_agree
+    v = load_vehicle(G2)
+
+    def fit(t2, se, fitted=True):
+        return SimpleNamespace(t2_fitted=fitted, pitch_fit={"T2": t2}, pitch_stderr={"T2": se})
+    assert masses_agree(fit(-26.3, 1.83), v)
+    assert not masses_agree(fit(-24.45 - (CONFLICT_Z + 0.5) * 1.83, 1.83), v)
+    assert masses_agree(fit(-40.0, 0.0, fitted=False), v)
