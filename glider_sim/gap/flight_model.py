@@ -45,12 +45,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import least_squares
+from scipy.optimize import brentq, least_squares
 from scipy.optimize.elementwise import find_root
 
 from glider_sim.config import ConfigError
+from glider_sim.engine.dynamics import Param
+from glider_sim.engine.effects import resolve_effects
 from glider_sim.engine.priors import write_calibration
-from glider_sim.engine.vehicle import Vehicle, parse_vehicle
+from glider_sim.engine.steady import solve_steady
+from glider_sim.engine.vehicle import HYDRO_INDEX, Vehicle, parse_vehicle
 from glider_sim.gap.data import Measured
 from glider_sim.gap.hindcast import FLIGHT_PRODUCTS, _filled, settled_rows
 from glider_sim.gap.segment import segment
@@ -317,6 +320,44 @@ def static_pitch_per_battery(vehicle: Vehicle) -> float:
         raise ConfigError(vehicle.source, "masses", "the CG is not below the CB: no static pitch per "
                                                     "battery travel")
     return -vehicle.battery.mass_kg / fm_z
+
+
+PITCH_GAIN_DEPTH_M = 20.0   # the 6-DOF steady glides of pitch_gain_moment are solved here (T1 ~ depth-free)
+K_M_RANGE = (-400.0, 100.0)  # kg/rad: the root search's bracket (the G2's class value is about -70)
+
+
+def pitch_gain_moment(vehicle: Vehicle, T1: float, T1_sd: float, pump_cc: float, density: float,
+                      neutral_volume_m3: float | None = None) -> tuple:
+    """The pitch-moment slope K_M whose 6-DOF steady glides reproduce a deployment's pump-to-pitch gain T1
+    (glidertrim's tan θ = T1·V_b + T2·b_p + T3), and its standard error from T1's. The static moment
+    balance of a steady glide, tan θ = [ρ x_p ΔV + (K_M + m_f3 − m_f1) α U²/g − fm_x] / fm_z (Zhou 2012
+    Eq. 2.39 with the hydrodynamic pitch moment of Eq. 2.33), makes T1 the pump arm's moment plus the
+    hydrodynamic moment's change with the angle of attack the pumped volume sets: with the pump arm and the
+    masses fixed by the vehicle file, K_M is what T1 measures (the slope between ±pump_cc, as
+    docs/slocum_g2/scripts/derive_vehicle.py derives the class value; scipy.optimize.brentq), solved at
+    the deployment's ballast `neutral_volume_m3` (default: the vehicle's) in its water `density`. Raises
+    ConfigError naming the pitch fit when no K_M in K_M_RANGE reproduces T1."""
+
+    P = resolve_effects(vehicle).params.copy()
+    if neutral_volume_m3 is not None:
+        P[Param.V0] = neutral_volume_m3
+
+    def gain(k_m: float) -> float:
+        P[HYDRO_INDEX["K_M"]] = k_m
+        up, dn = (solve_steady(vehicle, s * pump_cc, 0.0, density=density, depth_m=PITCH_GAIN_DEPTH_M,
+                               params=P) for s in (1.0, -1.0))
+        return (math.tan(math.radians(up.pitch_deg)) - math.tan(math.radians(dn.pitch_deg))) / (
+            2e-6 * pump_cc)
+    lo, hi = K_M_RANGE
+    try:
+        k_m = brentq(lambda k: gain(k) - T1, lo, hi, xtol=0.05)
+    except (ValueError, RuntimeError) as exc:
+        raise ConfigError(vehicle.source, "pitch_fit.T1",
+                          f"no K_M in {K_M_RANGE} kg/rad reproduces T1 = {T1:.0f} /m³ in the steady glide "
+                          f"({exc})") from exc
+    step = 2.0
+    slope = (gain(k_m + step) - gain(k_m - step)) / (2 * step)          # dT1/dK_M
+    return float(k_m), float(abs(T1_sd / slope)) if slope else math.inf
 
 
 def level_battery_x(vehicle: Vehicle) -> float:
