@@ -161,3 +161,24 @@ def test_the_lateral_cg_mooring_that_spun_is_named_with_no_budget_stop(tmp_path)
     c = result["cost"]
     assert c["budget_stopped_runs"] == 0
     assert c["kernel_steps"] < 0.1 * cost.STEP_BUDGET_PER_S * c["simulated_s"]
+
+
+def test_the_hindcast_table_takes_each_data_row_from_the_later_window(yo_ctx, zhou):
+    """hindcast_table (built column-wise, so that its cost goes with the rows and not their square) has one
+    row per data row the run reached, in time order, from that row's last run row: where two windows share
+    a boundary row, the later window's state at its start."""
+    spec = hc.model_spec(zhou, {})
+    run = hc.simulate(yo_ctx, spec, yo_ctx.windows)
+    table = hc.hindcast_table(yo_ctx, run, spec)
+    assert [r["time_s"] for r in table] == list(yo_ctx.m.t[np.unique(run.rows)])
+    shared = [s for s in run.windows.starts[1:] if s in set(run.windows.starts + run.windows.lengths - 1)]
+    assert shared                                   # the yos' windows share their boundary rows
+    by_time = {r["time_s"]: r for r in table}
+    for w, s in enumerate(run.windows.starts):
+        r0 = int(np.sum(run.windows.lengths[:w]))           # the window's first run row
+        row = by_time[yo_ctx.m.t[s]]
+        assert row["depth_m"] == run.out[r0, 2] + spec.depth_offset_m
+        pitch = math.degrees(run.out[r0, 4]) + spec.pitch_bias_deg
+        assert row["pitch_deg"] == pytest.approx(pitch, abs=1e-12)
+        assert 0.0 <= row["heading_deg"] < 360.0
+        assert row["pump_cc"] == yo_ctx.m.col("pump_cc")[s] or math.isnan(row["pump_cc"])

@@ -727,6 +727,8 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
     burn = int(round(burn_in_s / m.dt))
     surface_settle = max(burn, int(round(30.0 / m.dt)))     # heave settles after the depth re-set
     depth, heading = m.col("depth_m"), m.col("heading_deg")
+    measured = {c: m.col(c + "_deg") for c in ("pitch", "roll")}      # (once: a missing column is made anew)
+    speed = m.col("speed_mps")
     for w, sl in enumerate(run.window_slices()):
         phase = run.windows.phase[w]
         if phase == "rest" or (phase == "surface" and ctx.longitudinal):
@@ -748,7 +750,7 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
         add("depth", ok, d_model - d_meas, ctx.depth_ref[rows[0]] + d_model, rows, w, centre=True)
         for c, col, bias in (("pitch", 4, spec.pitch_bias_deg), ("roll", 3, 0.0)):
             model = np.degrees(o[:, col]) + bias
-            v = m.col(c + "_deg")[rows]
+            v = measured[c][rows]
             add(c, np.isfinite(v) & steady, model - v, model, rows, w)
         h_model = np.degrees(o[:, 5] - o[0, 5])
         hm = heading[rows]
@@ -758,7 +760,7 @@ def residuals(ctx: Context, run: Run, spec: ModelSpec, burn_in_s: float = 0.0,
             ok[0] = False
             add("heading", ok, wrap_180(h_model - dh), wrap_360(hm[0] + h_model), rows, w, centre=True,
                 angle=True)
-        sp = m.col("speed_mps")[rows]
+        sp = speed[rows]
         ok = np.isfinite(sp) & steady
         if ok.any():
             add("speed", ok, o[:, 6] - sp, o[:, 6], rows, w)
@@ -932,25 +934,22 @@ def hindcast_table(ctx: Context, run: Run, spec: ModelSpec, products=None) -> li
     w_glider). With `products` (glider_sim.gap.flight_model.Products) those three columns are the
     pitch-driven model's, not the 6-DOF run's."""
     m = ctx.m
-    last = {}
-    for r, i in enumerate(run.rows):
-        last[i] = r
-    depth_rate = np.gradient(_filled(m.col("depth_m"), np.nan), m.t)      # measured, + down
-    rows = []
-    for i in sorted(last):
-        o = run.out[last[i]]
-        row = {"time_s": m.t[i], "depth_m": o[2] + spec.depth_offset_m,
-               "pitch_deg": math.degrees(o[4]) + spec.pitch_bias_deg,
-               "roll_deg": math.degrees(o[3]), "heading_deg": wrap_360(math.degrees(o[5])),
-               "north_m": o[0], "east_m": o[1], "speed_mps": o[O_SPEED],
-               "angle_of_attack_deg": math.degrees(o[O_AOA]),
-               "vertical_water_velocity_mps": -(depth_rate[i] - o[O_ZDOT]) if o[O_MODE] != dyn.RESTING
-               else math.nan}
-        for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "density_kgm3",
-                  "temperature_c", "salinity_psu"):
-            row[c] = m.col(c)[i]
-        if products is not None:
-            for c in FLIGHT_PRODUCTS:
-                row[c] = getattr(products, c)[i]
-        rows.append(row)
-    return rows
+    # the last run row of each data row (consecutive windows share their boundary row), in row order
+    data_rows, first = np.unique(run.rows[::-1], return_index=True)
+    o = run.out[len(run.rows) - 1 - first]
+    depth_rate = np.gradient(_filled(m.col("depth_m"), np.nan), m.t)[data_rows]      # measured, + down
+    cols = {"time_s": m.t[data_rows], "depth_m": o[:, 2] + spec.depth_offset_m,
+            "pitch_deg": np.degrees(o[:, 4]) + spec.pitch_bias_deg,
+            "roll_deg": np.degrees(o[:, 3]), "heading_deg": wrap_360(np.degrees(o[:, 5])),
+            "north_m": o[:, 0], "east_m": o[:, 1], "speed_mps": o[:, O_SPEED],
+            "angle_of_attack_deg": np.degrees(o[:, O_AOA]),
+            "vertical_water_velocity_mps": np.where(o[:, O_MODE] != dyn.RESTING, -(depth_rate - o[:, O_ZDOT]),
+                                                    np.nan)}
+    for c in ("pump_cc", "battery_mm", "wingtip_deg", "roll_mass_mm", "rudder_deg", "density_kgm3",
+              "temperature_c", "salinity_psu"):
+        cols[c] = m.col(c)[data_rows]
+    if products is not None:
+        for c in FLIGHT_PRODUCTS:
+            cols[c] = np.asarray(getattr(products, c))[data_rows]
+    names = list(cols)
+    return [dict(zip(names, values)) for values in zip(*(cols[c].tolist() for c in names))]
