@@ -182,3 +182,19 @@ def test_the_hindcast_table_takes_each_data_row_from_the_later_window(yo_ctx, zh
         assert row["pitch_deg"] == pytest.approx(pitch, abs=1e-12)
         assert 0.0 <= row["heading_deg"] < 360.0
         assert row["pump_cc"] == yo_ctx.m.col("pump_cc")[s] or math.isnan(row["pump_cc"])
+
+
+def test_the_periodogram_is_scipys_lomb_scargle_and_finds_a_hidden_period():
+    """locate.lomb_scargle (two trigonometric evaluations per sample and frequency, so that residual_shape's
+    cost on a 1 s log stays small) gives scipy.signal.lombscargle's power on an unevenly sampled series, and
+    dominant_period finds the period of a sinusoid buried in noise twice its amplitude."""
+    from scipy.signal import lombscargle
+
+    from glider_sim.gap.locate import dominant_period, lomb_scargle
+    rng = np.random.default_rng(7)
+    t = np.sort(rng.uniform(0.0, 20000.0, 3000))
+    v = 0.5 * np.sin(2 * math.pi * t / 1300.0) + rng.normal(0.0, 1.0, len(t))
+    omega = 2 * math.pi / np.geomspace(30.0, 10000.0, 300)
+    ours, theirs = lomb_scargle(t, v - v.mean(), omega), lombscargle(t, v - v.mean(), omega)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9 * theirs.max())
+    assert dominant_period(t, v) == pytest.approx(1300.0, rel=0.02)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from . import hindcast as hc
 
@@ -115,14 +116,44 @@ def residual_shape(ctx: hc.Context, res: hc.Residuals, channel: str, run: hc.Run
             "explained": float(1.0 - np.sum(resid ** 2) / total) if total > 0 else 0.0}
 
 
+@njit(cache=True)
+def lomb_scargle(t: np.ndarray, y: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Lomb-Scargle power (n/2)·(YC²/CC + YS²/SS) of y at the angular frequencies omega, with the time offset
+    tan 2ωτ = Σ sin 2ωt / Σ cos 2ωt and the sums weighted 1/n (Lomb 1976; Scargle 1982, Eq. 10; the
+    normalisation of scipy.signal.lombscargle's 'power'). The terms at ωt − τ follow from cos ωt and sin ωt
+    by the angle-addition identities, so each sample costs two trigonometric evaluations per frequency
+    (scipy's evaluates four, on n × len(omega) arrays)."""
+    n = len(t)
+    w = 1.0 / n
+    eps = np.finfo(np.float64).epsneg
+    power = np.empty(len(omega))
+    for k in range(len(omega)):
+        scc = scs = sss = syc = sys = 0.0
+        for i in range(n):
+            c, s = math.cos(omega[k] * t[i]), math.sin(omega[k] * t[i])
+            scc += c * c
+            scs += c * s
+            sss += s * s
+            syc += y[i] * c
+            sys += y[i] * s
+        cc0, cs0 = w * scc, w * scs
+        tau = 0.5 * math.atan2(2.0 * cs0, cc0 - (1.0 - cc0))
+        ct, st = math.cos(tau), math.sin(tau)
+        yc = w * (ct * syc + st * sys)
+        ys = w * (ct * sys - st * syc)
+        cc = w * (ct * ct * scc + 2.0 * ct * st * scs + st * st * sss)
+        ss = 1.0 - cc
+        power[k] = 0.5 * n * (yc * yc / max(cc, eps) + ys * ys / max(ss, eps))
+    return power
+
+
 def dominant_period(t: np.ndarray, v: np.ndarray) -> float | None:
-    """Period of the strongest line of the Lomb-Scargle periodogram (scipy.signal.lombscargle),
+    """Period of the strongest line of the Lomb-Scargle periodogram (lomb_scargle),
     searched between 4 sample intervals and half the record."""
-    from scipy.signal import lombscargle
     span = float(t[-1] - t[0])
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     if span < 20 * dt:
         return None
     periods = np.geomspace(4 * dt, span / 2, 400)
-    power = lombscargle(t, v - np.mean(v), 2 * math.pi / periods)
+    power = lomb_scargle(np.asarray(t, float), np.asarray(v - np.mean(v), float), 2 * math.pi / periods)
     return float(periods[int(np.argmax(power))])
