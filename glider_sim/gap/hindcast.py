@@ -571,9 +571,10 @@ def simulate(ctx: Context, spec: ModelSpec, windows: Windows, init: np.ndarray |
     m = ctx.m
     start = time.perf_counter()
     U = kernel_inputs(m, ctx.vehicle, spec)
-    x_init = (np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts)
-              else np.zeros((0, 12)))
-    if init is not None:
+    if init is None:
+        x_init = (np.array([ctx.meas_state(s) for s in windows.starts]) if len(windows.starts)
+                  else np.zeros((0, 12)))
+    else:
         x_init = init.copy()
         for w, s in enumerate(windows.starts):          # measured depth and heading always
             x_init[w, 2] = ctx.depth_ref[s]
