@@ -234,9 +234,9 @@ def test_pitch_gain_moment_gives_the_class_k_m_and_reproduces_t1():
     """The K_M that reproduces a pump-to-pitch gain T1 in the 6-DOF steady glide: at the T1 the G2's K_M
     was derived from (docs/slocum_g2/scripts/derive_vehicle.py) it is the file's K_M, a smaller T1 (a
     weaker pitch gain) needs a less negative K_M, and the steady glides at the K_M found give T1 back."""
+    from glider_sim.engine.dynamics import HYDRO_INDEX
     from glider_sim.engine.effects import resolve_effects
     from glider_sim.engine.steady import solve_steady
-    from glider_sim.engine.vehicle import HYDRO_INDEX
     k_class, sd = fm.pitch_gain_moment(G2, 2013.0, 8.0, 230.0, 1024.0)
     assert k_class == pytest.approx(G2.hydro["K_M"], abs=0.5)
     assert 0.0 < sd < 5.0

@@ -49,11 +49,11 @@ from scipy.optimize import brentq, least_squares
 from scipy.optimize.elementwise import find_root
 
 from glider_sim.config import ConfigError
-from glider_sim.engine.dynamics import Param
+from glider_sim.engine.dynamics import HYDRO_INDEX, Param
 from glider_sim.engine.effects import resolve_effects
 from glider_sim.engine.priors import write_calibration
 from glider_sim.engine.steady import solve_steady
-from glider_sim.engine.vehicle import HYDRO_INDEX, Vehicle, parse_vehicle
+from glider_sim.engine.vehicle import Vehicle, parse_vehicle
 from glider_sim.gap.data import Measured
 from glider_sim.gap.hindcast import FLIGHT_PRODUCTS, _filled, settled_rows
 from glider_sim.gap.segment import segment
