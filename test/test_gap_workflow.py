@@ -369,12 +369,12 @@ def test_the_turn_rate_observer_turns_about_the_vertical_only():
     def rates(x):
         phi, theta, (p, q, r) = x[3], x[4], x[9:12]
         return (p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta),
-                q * math.cos(phi) - r * math.sin(phi), hc._turn_rate(x))
+                q * math.cos(phi) - r * math.sin(phi), hc.turn_rate(x))
     before = rates(x)
     washed = np.array([0.004])
     measured = 0.01
     error = before[2] - measured
-    hc._observe_turn_rate(x, measured, washed, 0.3, 0.1)
+    hc.observe_turn_rate(x, measured, washed, 0.3, 0.1)
     assert washed[0] == pytest.approx(0.004 + 0.1 * (error - 0.004))
     after = rates(x)
     assert after[0] == pytest.approx(before[0], abs=1e-12) and after[1] == pytest.approx(before[1], abs=1e-12)

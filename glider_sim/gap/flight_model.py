@@ -55,7 +55,7 @@ from glider_sim.engine.priors import write_calibration
 from glider_sim.engine.steady import solve_steady
 from glider_sim.engine.vehicle import HYDRO_INDEX, Vehicle, parse_vehicle
 from glider_sim.gap.data import Measured
-from glider_sim.gap.hindcast import FLIGHT_PRODUCTS, _filled, settled_rows
+from glider_sim.gap.hindcast import FLIGHT_PRODUCTS, filled, settled_rows
 from glider_sim.gap.segment import segment
 
 G = 9.81
@@ -89,13 +89,13 @@ def flight_data(m: Measured, vehicle: Vehicle) -> FlightData:
     for c in ("depth_m", "pitch_deg", "pump_cc"):
         if not m.has(c):
             raise ConfigError(m.source, c, "the pitch-driven flight model needs this column")
-    depth = _filled(m.col("depth_m"))
-    rho = _filled(m.col("density_kgm3"), vehicle.reference_density)
+    depth = filled(m.col("depth_m"))
+    rho = filled(m.col("density_kgm3"), vehicle.reference_density)
     seg = segment(m)
     dhdt = -np.gradient(depth, m.t) if len(m.t) > 1 else np.zeros(len(m.t))
     pressure = float(np.mean(rho)) * G * np.maximum(depth, 0.0)     # hydrostatic: m_depth is a pressure
-    return FlightData(m.t, depth, np.radians(_filled(m.col("pitch_deg"))), _filled(m.col("pump_cc")) * 1e-6,
-                      _filled(m.col("battery_mm")) * 1e-3, rho, pressure, dhdt, seg.phase == "dive",
+    return FlightData(m.t, depth, np.radians(filled(m.col("pitch_deg"))), filled(m.col("pump_cc")) * 1e-6,
+                      filled(m.col("battery_mm")) * 1e-3, rho, pressure, dhdt, seg.phase == "dive",
                       seg.phase == "climb", settled_rows(m))
 
 

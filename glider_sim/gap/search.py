@@ -444,7 +444,7 @@ class Search:
         best; its interval is the resolution (self.grid_width)."""
         lo, hi = max(cand.lower[0], 0.5 * x[0], 1e-4), min(cand.upper[0], 2.0 * x[0] + 0.02)
         ctx = self.ev.ctx
-        rep = hc._filled(ctx.m.col("wingtip_deg"))
+        rep = hc.filled(ctx.m.col("wingtip_deg"))
         step = ctx.vehicle.actuators["wingtip"]["step_deg"]
         fs = np.linspace(lo, hi, 2000)
         classes: dict = {}

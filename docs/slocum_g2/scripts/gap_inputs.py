@@ -38,7 +38,7 @@ def main() -> None:
         k = max(1, int(round(hc.SETTLE_S / m.dt)))
 
         def still(c, tol):
-            v = hc._filled(m.col(c))
+            v = hc.filled(m.col(c))
             return (maximum_filter1d(v, k + 1, origin=k // 2)
                     - minimum_filter1d(v, k + 1, origin=k // 2)) <= tol
         st = hc.settled_rows(m)

@@ -83,9 +83,9 @@ def summary(prof: Path, logs: list[Path]) -> str:
         ("  residual_shape (sparse fit, Lomb-Scargle)", cum(r"locate.py:\d+\(residual_shape\)")),
         ("report.write (markdown, plots)", cum(r"report.py:\d+\(write\)")),
         ("load_slocum (dbdreader, gsw)", cum(r"data.py:\d+\(load_slocum\)")),
-        ("kernel: hindcast._run_windows (numba), self time", tottime(r"hindcast.py:\d+\(_run_windows\)")),
-        ("wingtip_true (Python loop), self time", tottime(r"hindcast.py:\d+\(wingtip_true\)")),
-        ("hindcast.residuals, self time", tottime(r"hindcast.py:\d+\(residuals\)")),
+        ("kernel: hindcast._run_windows (numba), self time", tottime(r"kernel.py:\d+\(_run_windows\)")),
+        ("wingtip_true (Python loop), self time", tottime(r"inputs.py:\d+\(wingtip_true\)")),
+        ("hindcast.residuals, self time", tottime(r"residuals.py:\d+\(residuals\)")),
     ]
     ncalls = {name: cc for (fn, line, name), (cc, nc, tt, ct, callers) in st.stats.items()
               if name in ("_run_windows", "simulate", "_grid_refine", "fit", "wingtip_true", "cost")
