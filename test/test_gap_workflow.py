@@ -350,16 +350,16 @@ def test_a_kernel_failure_in_the_parallel_region_is_a_model_not_flown(mission_cs
             except Exception as e:
                 raise SystemError("returned a result with an exception set") from e
         return run
-    monkeypatch.setattr(hc, "_run_windows", kernel_fails(ZeroDivisionError("division by zero")))
+    monkeypatch.setattr(hc.kernel, "_run_windows", kernel_fails(ZeroDivisionError("division by zero")))
     run = hc.simulate(ctx, hc.model_spec(zhou, {}), ctx.windows)
     assert not run.ok and np.all(np.isnan(run.out))
-    monkeypatch.setattr(hc, "_run_windows", kernel_fails(KeyError("x")))
+    monkeypatch.setattr(hc.kernel, "_run_windows", kernel_fails(KeyError("x")))
     with pytest.raises(SystemError):
         hc.simulate(ctx, hc.model_spec(zhou, {}), ctx.windows)
 
 
 def test_the_turn_rate_observer_turns_about_the_vertical_only():
-    """_observe_turn_rate changes the body rates along the earth vertical (Fossen 2011 Eq. 2.29): the
+    """observe_turn_rate changes the body rates along the earth vertical (Fossen 2011 Eq. 2.29): the
     heading rate moves by the gain times the error less its washed-out part, and the roll and pitch rates
     φ̇ = p + (q sinφ + r cosφ) tanθ, θ̇ = q cosφ − r sinφ stay as they were."""
     x = np.zeros(12)
