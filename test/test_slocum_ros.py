@@ -98,7 +98,9 @@ def test_the_loaded_nsb3_bag_is_complete_tick_by_tick_with_every_state(nsb3_bag)
 @pytest.mark.slow
 def test_nsb3_through_the_graph_dives_and_climbs_under_the_yo(nsb3_bag):
     """The yo turns each dive on its altitude target above the 45 m seabed and each climb at its 3 m
-    target; its pump commands alternate between the clipped d_/c_bpump_value at those turns."""
+    target; its pump commands alternate between the clipped d_/c_bpump_value at those turns. The next leg
+    starts one control cycle after the target is seen, as in the comet 2019 files, so a climb rises up to
+    one cycle's ascent (4 s at up to 0.4 m/s) and the pump's reversal past its target."""
     depths = [z for _, z in topic_series(nsb3_bag, "/glider/depth")]
     assert len(depths) >= 1790                                     # every tick of the 1800 s
     turns = half_cycles(depths)
@@ -107,7 +109,7 @@ def test_nsb3_through_the_graph_dives_and_climbs_under_the_yo(nsb3_bag):
     for z in dives:                                                # the altitude band, off the seabed
         assert SEABED_M - D_ALTITUDE_M - 1.5 <= z <= SEABED_M - HULL_M, dives
     for z in climbs:
-        assert C_TARGET_M - 1.5 <= z <= C_TARGET_M + 0.5, climbs
+        assert C_TARGET_M - 2.5 <= z <= C_TARGET_M + 0.5, climbs
     pump = [v for _, v in topic_series(nsb3_bag, "/glider/pump/cmd")]
     signs = [math.copysign(1.0, v) for v in pump]
     changes = [s for i, s in enumerate(signs) if i == 0 or s != signs[i - 1]]
