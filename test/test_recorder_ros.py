@@ -391,7 +391,10 @@ def _play(tmp_path, monkeypatch, domain, bag_path, params, expected):
     with _ros(domain, monkeypatch, f"test_sub_{domain}") as (node, executor):
         got = _collect(node)
         try:
-            proc = _spawn("glider_sim.ros.nodes.bag_player", {"bag": bag_path, **params}, domain, log_path)
+            # the player starts once every topic has a subscriber: give discovery up to 10 s (its default
+            # of 2 s is for a graph whose subscribers are up before it)
+            proc = _spawn("glider_sim.ros.nodes.bag_player",
+                          {"bag": bag_path, "wait_for_subscribers_s": 10.0, **params}, domain, log_path)
             _spin_until(executor, lambda: proc.poll() is not None, 25.0, None, log_path,
                         "the player to finish")
             assert proc.returncode == 0, _log(log_path)
